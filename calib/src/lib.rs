@@ -1,0 +1,1 @@
+//! Calibration of rockdem micro parameters against laboratory macro targets.

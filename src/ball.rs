@@ -1,0 +1,167 @@
+//! Balls as a structure of arrays: the hot loops touch a few fields of every ball, so each field is contiguous.
+
+use std::collections::HashMap;
+
+use crate::error::{finite_vector, positive, Error, Result};
+use crate::space::{Space, Vector};
+
+/// Which degrees of freedom ignore forces: a fixed ball keeps the velocity it was given, so fixity with a
+/// velocity set is also how a ball's motion is prescribed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Fixity {
+    pub translation: bool,
+    pub rotation: bool,
+}
+
+impl Fixity {
+    pub const FREE: Fixity = Fixity {
+        translation: false,
+        rotation: false,
+    };
+    pub const ALL: Fixity = Fixity {
+        translation: true,
+        rotation: true,
+    };
+}
+
+/// What a caller gives to create a ball.
+#[derive(Clone, Copy, Debug)]
+pub struct BallSpec<S: Space> {
+    pub position: S::V,
+    pub radius: f64,
+    pub density: f64,
+    pub velocity: S::V,
+    pub spin: S::A,
+}
+
+impl<S: Space> BallSpec<S> {
+    pub fn new(position: S::V, radius: f64, density: f64) -> Self {
+        BallSpec {
+            position,
+            radius,
+            density,
+            velocity: S::V::zero(),
+            spin: S::A::zero(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Balls<S: Space> {
+    pub id: Vec<u64>,
+    pub position: Vec<S::V>,
+    pub velocity: Vec<S::V>,
+    pub spin: Vec<S::A>,
+    /// Contact force and moment from the last force-displacement pass.
+    pub force: Vec<S::V>,
+    pub moment: Vec<S::A>,
+    /// Applied by a host each step (coupling); kept until changed.
+    pub external_force: Vec<S::V>,
+    pub external_moment: Vec<S::A>,
+    pub radius: Vec<f64>,
+    pub density: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub inertia: Vec<f64>,
+    pub fixity: Vec<Fixity>,
+    index: HashMap<u64, usize>,
+    next_id: u64,
+}
+
+impl<S: Space> Balls<S> {
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    pub fn index_of(&self, id: u64) -> Result<usize> {
+        self.index
+            .get(&id)
+            .copied()
+            .ok_or(Error::NotFound { what: "ball", id })
+    }
+
+    pub fn validate(spec: &BallSpec<S>) -> Result<()> {
+        finite_vector("ball.position", spec.position)?;
+        finite_vector("ball.velocity", spec.velocity)?;
+        finite_vector("ball.spin", spec.spin)?;
+        positive("ball.radius", spec.radius)?;
+        positive("ball.density", spec.density)?;
+        Ok(())
+    }
+
+    /// Adds a ball and returns its id, which stays valid until the ball is removed.
+    pub fn add(&mut self, spec: BallSpec<S>) -> Result<u64> {
+        Self::validate(&spec)?;
+        let id = self.next_id;
+        self.next_id += 1;
+        let mass = spec.density * S::ball_volume(spec.radius);
+        self.index.insert(id, self.id.len());
+        self.id.push(id);
+        self.position.push(spec.position);
+        self.velocity.push(spec.velocity);
+        self.spin.push(spec.spin);
+        self.force.push(S::V::zero());
+        self.moment.push(S::A::zero());
+        self.external_force.push(S::V::zero());
+        self.external_moment.push(S::A::zero());
+        self.radius.push(spec.radius);
+        self.density.push(spec.density);
+        self.mass.push(mass);
+        self.inertia.push(S::ball_inertia(mass, spec.radius));
+        self.fixity.push(Fixity::FREE);
+        Ok(id)
+    }
+
+    /// Removes a ball; the last ball takes its slot, so indices (not ids) of one other ball change.
+    pub fn remove(&mut self, id: u64) -> Result<()> {
+        let i = self.index_of(id)?;
+        self.index.remove(&id);
+        macro_rules! swap_out {
+            ($($f:ident),*) => { $( self.$f.swap_remove(i); )* };
+        }
+        swap_out!(
+            id,
+            position,
+            velocity,
+            spin,
+            force,
+            moment,
+            external_force,
+            external_moment,
+            radius,
+            density,
+            mass,
+            inertia,
+            fixity
+        );
+        if i < self.id.len() {
+            self.index.insert(self.id[i], i);
+        }
+        Ok(())
+    }
+
+    /// Changes a radius keeping the density (radius expansion in genesis).
+    pub fn set_radius(&mut self, i: usize, radius: f64) -> Result<()> {
+        positive("ball.radius", radius)?;
+        self.radius[i] = radius;
+        self.mass[i] = self.density[i] * S::ball_volume(radius);
+        self.inertia[i] = S::ball_inertia(self.mass[i], radius);
+        Ok(())
+    }
+
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().copied().fold(0.0, f64::max)
+    }
+
+    pub fn kinetic_energy(&self) -> f64 {
+        (0..self.len())
+            .map(|i| {
+                0.5 * self.mass[i] * self.velocity[i].norm2()
+                    + 0.5 * self.inertia[i] * self.spin[i].norm2()
+            })
+            .sum()
+    }
+}

@@ -1,0 +1,145 @@
+//! The linear contact model (PFC "linear"): a normal spring without tension, a shear spring capped by Coulomb
+//! friction, optional normal and shear dashpots. Stiffnesses come from the deformability method,
+//! `k_n = E* A / L`, `k_s = k_n / kappa*`.
+
+use crate::error::{non_negative, positive, Result};
+use crate::space::{carry_shear, Space, Vector};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearParams {
+    /// Effective modulus E* [Pa].
+    pub modulus: f64,
+    /// Normal-to-shear stiffness ratio kappa*.
+    pub stiffness_ratio: f64,
+    pub friction: f64,
+    /// Critical damping ratios of the dashpots (0 = none).
+    pub normal_damping: f64,
+    pub shear_damping: f64,
+}
+
+impl LinearParams {
+    pub fn new(modulus: f64, stiffness_ratio: f64, friction: f64) -> Self {
+        LinearParams {
+            modulus,
+            stiffness_ratio,
+            friction,
+            normal_damping: 0.0,
+            shear_damping: 0.0,
+        }
+    }
+
+    pub fn validate(&self, field: &str) -> Result<()> {
+        positive(&format!("{field}.modulus"), self.modulus)?;
+        positive(&format!("{field}.stiffness_ratio"), self.stiffness_ratio)?;
+        non_negative(&format!("{field}.friction"), self.friction)?;
+        non_negative(&format!("{field}.normal_damping"), self.normal_damping)?;
+        non_negative(&format!("{field}.shear_damping"), self.shear_damping)?;
+        Ok(())
+    }
+
+    /// The law for one contact: `r` the smaller radius, `length` = R1 + R2 (ball-ball) or R (ball-wall),
+    /// `mass` the contact's effective mass `m1 m2 / (m1 + m2)`.
+    #[inline(always)]
+    pub fn law<S: Space>(&self, r: f64, length: f64, mass: f64) -> LinearLaw {
+        let kn = self.modulus * S::contact_area(r) / length;
+        let ks = kn / self.stiffness_ratio;
+        LinearLaw {
+            kn,
+            ks,
+            friction: self.friction,
+            cn: 2.0 * self.normal_damping * (mass * kn).sqrt(),
+            cs: 2.0 * self.shear_damping * (mass * ks).sqrt(),
+        }
+    }
+}
+
+/// History a linear contact keeps from step to step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinearState<S: Space> {
+    pub shear_force: S::V,
+    /// Contact normal of the last step, to carry the shear force into the new contact plane.
+    pub normal: S::V,
+    /// Gap of the last step (negative = overlap), to scale the first increment of a new contact.
+    pub gap: f64,
+}
+
+/// The motion of side 2 relative to side 1 at the contact point.
+#[derive(Clone, Copy, Debug)]
+pub struct Kinematics<S: Space> {
+    pub normal: S::V,
+    pub gap: f64,
+    pub relative_velocity: S::V,
+    pub mean_spin: S::A,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct LinearLaw {
+    pub kn: f64,
+    pub ks: f64,
+    pub friction: f64,
+    pub cn: f64,
+    pub cs: f64,
+}
+
+impl LinearLaw {
+    /// One force-displacement update; returns the new state and the force on side 2 (side 1 gets its negative).
+    #[inline(always)]
+    pub fn update<S: Space>(
+        &self,
+        old: &LinearState<S>,
+        k: &Kinematics<S>,
+        dt: f64,
+    ) -> (LinearState<S>, S::V) {
+        let n = k.normal;
+        if k.gap >= 0.0 {
+            return (
+                LinearState {
+                    shear_force: S::V::zero(),
+                    normal: n,
+                    gap: k.gap,
+                },
+                S::V::zero(),
+            );
+        }
+        let overlap = -k.gap;
+        let vn = k.relative_velocity.dot(n);
+        let vs = k.relative_velocity - n * vn;
+        // Only the part of the step spent in contact loads the shear spring.
+        let fraction = if old.gap > 0.0 {
+            overlap / (overlap + old.gap)
+        } else {
+            1.0
+        };
+        let carried = carry_shear::<S>(old.shear_force, old.normal, n, k.mean_spin * dt);
+        let elastic_normal = self.kn * overlap;
+        let mut shear = carried - vs * (self.ks * dt * fraction);
+        let limit = self.friction * elastic_normal;
+        let magnitude = shear.norm();
+        let sliding = magnitude > limit;
+        if sliding {
+            shear = if magnitude > 0.0 {
+                shear * (limit / magnitude)
+            } else {
+                shear
+            };
+        }
+        let mut force = n * (elastic_normal - self.cn * vn) + shear;
+        if !sliding {
+            force -= vs * self.cs;
+        }
+        (
+            LinearState {
+                shear_force: shear,
+                normal: n,
+                gap: k.gap,
+            },
+            force,
+        )
+    }
+
+    /// Translational stiffness this contact adds to each of its balls, for the critical timestep.
+    #[inline(always)]
+    pub fn stiffness(&self) -> f64 {
+        self.kn + self.ks
+    }
+}

@@ -1,0 +1,226 @@
+//! The linear parallel bond (Potyondy & Cundall 2004): an elastic beam of radius `Rbar = lambda min(R1, R2)`
+//! glued between two balls, in parallel with their linear contact. It carries force and moment, and breaks in
+//! tension when `sigma = -F_n/A + |M_b| Rbar / I >= sigma_c`, or in shear when
+//! `tau = |F_s|/A + |M_t| Rbar / J >= c + (F_n / A) tan(phi)`.
+
+use crate::error::{non_negative, positive, Error, Result};
+use crate::rng::Rng;
+use crate::space::{carry_shear, Section, Space, Vector};
+
+/// A normally distributed strength; draws at or below zero are redrawn (P&C 2004 section 3.2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Strength {
+    pub mean: f64,
+    pub std: f64,
+}
+
+impl Strength {
+    pub fn exact(value: f64) -> Self {
+        Strength {
+            mean: value,
+            std: 0.0,
+        }
+    }
+
+    fn draw(&self, rng: &mut Rng) -> f64 {
+        if self.std == 0.0 {
+            return self.mean;
+        }
+        loop {
+            let x = self.mean + self.std * rng.normal();
+            if x > 0.0 {
+                return x;
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondParams {
+    /// Bond modulus Ebar [Pa].
+    pub modulus: f64,
+    /// Normal-to-shear stiffness ratio kappabar.
+    pub stiffness_ratio: f64,
+    /// Radius multiplier lambda.
+    pub radius_multiplier: f64,
+    pub tensile: Strength,
+    pub cohesion: Strength,
+    /// Friction angle phibar [rad].
+    pub friction_angle: f64,
+}
+
+impl BondParams {
+    pub fn validate(&self) -> Result<()> {
+        positive("bond.modulus", self.modulus)?;
+        positive("bond.stiffness_ratio", self.stiffness_ratio)?;
+        positive("bond.radius_multiplier", self.radius_multiplier)?;
+        positive("bond.tensile.mean", self.tensile.mean)?;
+        non_negative("bond.tensile.std", self.tensile.std)?;
+        positive("bond.cohesion.mean", self.cohesion.mean)?;
+        non_negative("bond.cohesion.std", self.cohesion.std)?;
+        let phi = non_negative("bond.friction_angle", self.friction_angle)?;
+        if phi >= std::f64::consts::FRAC_PI_2 {
+            return Err(Error::invalid(
+                "bond.friction_angle",
+                "must be below 90 degrees (it is in radians)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The fixed properties of one bond between radii `r1`, `r2`, with its strengths drawn from `rng`.
+    pub fn install<S: Space>(&self, r1: f64, r2: f64, rng: &mut Rng) -> BondGeometry {
+        let rbar = self.radius_multiplier * r1.min(r2);
+        let kn = self.modulus / (r1 + r2);
+        BondGeometry {
+            rbar,
+            section: S::bond_section(rbar),
+            kn,
+            ks: kn / self.stiffness_ratio,
+            tensile: self.tensile.draw(rng),
+            cohesion: self.cohesion.draw(rng),
+            tan_friction: self.friction_angle.tan(),
+        }
+    }
+}
+
+/// What is fixed for a bond from its installation: section, stiffnesses per unit area, strengths.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondGeometry {
+    pub rbar: f64,
+    pub section: Section,
+    pub kn: f64,
+    pub ks: f64,
+    pub tensile: f64,
+    pub cohesion: f64,
+    pub tan_friction: f64,
+}
+
+/// The bond's force and moment, carried from step to step in the rotating contact frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BondState<S: Space> {
+    /// Normal force, compression positive.
+    pub normal_force: f64,
+    pub shear_force: S::V,
+    /// Twisting moment about the normal (always zero in 2D).
+    pub twist: f64,
+    pub bending: S::A,
+    pub normal: S::V,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C)]
+pub enum BreakMode {
+    Tension = 0,
+    Shear = 1,
+}
+
+/// The stresses at the moment a bond failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Failure {
+    pub mode: BreakMode,
+    /// Tension positive.
+    pub sigma: f64,
+    pub tau: f64,
+}
+
+/// The motion of ball 2 relative to ball 1 at the bond's contact point.
+#[derive(Clone, Copy, Debug)]
+pub struct BondKinematics<S: Space> {
+    pub normal: S::V,
+    pub relative_velocity: S::V,
+    pub relative_spin: S::A,
+    pub mean_spin: S::A,
+}
+
+/// Result of one update: force on ball 2, pure couple on ball 2 (ball 1 gets the negatives), and a failure.
+pub struct BondUpdate<S: Space> {
+    pub state: BondState<S>,
+    pub force: S::V,
+    pub couple: S::A,
+    pub failure: Option<Failure>,
+}
+
+impl BondGeometry {
+    /// One incremental update (P&C 2004 eq. 10-12), then the strength check.
+    #[inline(always)]
+    pub fn update<S: Space>(
+        &self,
+        old: &BondState<S>,
+        k: &BondKinematics<S>,
+        dt: f64,
+    ) -> BondUpdate<S> {
+        let n = k.normal;
+        let s = self.section;
+        let rot = S::cross(old.normal, n);
+        let spin_dt = k.mean_spin * dt;
+        let shear_old = carry_shear::<S>(old.shear_force, old.normal, n, spin_dt);
+        let bending_old =
+            S::rotate_angular(S::rotate_angular(old.bending, rot), S::twist(spin_dt, n));
+        let bending_old = bending_old - S::twist(bending_old, n);
+
+        let dn = k.relative_velocity.dot(n) * dt;
+        let ds = (k.relative_velocity - n * k.relative_velocity.dot(n)) * dt;
+        let dtheta = k.relative_spin * dt;
+        let dtheta_twist = S::twist_scalar(dtheta, n);
+        let dtheta_bend = dtheta - S::about_axis(dtheta_twist, n);
+
+        let normal_force = old.normal_force - self.kn * s.area * dn;
+        let shear_force = shear_old - ds * (self.ks * s.area);
+        let twist = old.twist - self.ks * s.polar * dtheta_twist;
+        let bending = bending_old - dtheta_bend * (self.kn * s.inertia);
+        let state = BondState {
+            normal_force,
+            shear_force,
+            twist,
+            bending,
+            normal: n,
+        };
+
+        let sigma = -normal_force / s.area + bending.norm() * self.rbar / s.inertia;
+        let tau = shear_force.norm() / s.area
+            + if s.polar > 0.0 {
+                twist.abs() * self.rbar / s.polar
+            } else {
+                0.0
+            };
+        let failure = if sigma >= self.tensile {
+            Some(Failure {
+                mode: BreakMode::Tension,
+                sigma,
+                tau,
+            })
+        } else if tau >= self.cohesion + normal_force / s.area * self.tan_friction {
+            Some(Failure {
+                mode: BreakMode::Shear,
+                sigma,
+                tau,
+            })
+        } else {
+            None
+        };
+        if failure.is_some() {
+            return BondUpdate {
+                state: BondState::default(),
+                force: S::V::zero(),
+                couple: S::A::zero(),
+                failure,
+            };
+        }
+        BondUpdate {
+            state,
+            force: n * normal_force + shear_force,
+            couple: S::about_axis(twist, n) + bending,
+            failure: None,
+        }
+    }
+
+    /// Translational and purely rotational stiffness the bond adds to each ball, for the critical timestep.
+    pub fn stiffness(&self) -> (f64, f64) {
+        let s = self.section;
+        (
+            self.kn * s.area + self.ks * s.area,
+            self.kn * s.inertia + self.ks * s.polar,
+        )
+    }
+}

@@ -1,0 +1,147 @@
+//! Broad phase: a uniform cell grid over the balls' bounding box. It lists every pair whose gap is below the
+//! Verlet skin, so the list stays valid until some ball has moved more than half the skin.
+
+use rayon::prelude::*;
+
+use crate::space::{Space, Vector};
+
+/// Cells per ball at most; beyond it the cells grow, so a few far-flung balls cannot blow up the memory.
+const MAX_CELLS_PER_BALL: f64 = 4.0;
+
+struct Grid {
+    origin: [f64; 3],
+    cell: f64,
+    dims: [usize; 3],
+    /// Balls sorted by cell, and where each cell's run starts.
+    start: Vec<u32>,
+    order: Vec<u32>,
+}
+
+impl Grid {
+    fn coords(&self, x: &[f64; 3]) -> [usize; 3] {
+        std::array::from_fn(|k| {
+            (((x[k] - self.origin[k]) / self.cell) as usize).min(self.dims[k] - 1)
+        })
+    }
+
+    fn linear(&self, c: [usize; 3]) -> usize {
+        c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
+    }
+
+    fn build(points: &[[f64; 3]], min_cell: f64) -> Grid {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in points {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let extent: [f64; 3] = std::array::from_fn(|k| (hi[k] - lo[k]).max(0.0));
+        let mut cell = min_cell;
+        let count =
+            |cell: f64| -> [usize; 3] { std::array::from_fn(|k| (extent[k] / cell) as usize + 1) };
+        let mut dims = count(cell);
+        let budget = MAX_CELLS_PER_BALL * points.len() as f64 + 64.0;
+        while dims.iter().map(|&d| d as f64).product::<f64>() > budget {
+            cell *= 1.5;
+            dims = count(cell);
+        }
+        let mut grid = Grid {
+            origin: lo,
+            cell,
+            dims,
+            start: vec![0; dims.iter().product::<usize>() + 1],
+            order: vec![],
+        };
+        let cells: Vec<usize> = points.iter().map(|p| grid.linear(grid.coords(p))).collect();
+        for &c in &cells {
+            grid.start[c + 1] += 1;
+        }
+        for c in 1..grid.start.len() {
+            grid.start[c] += grid.start[c - 1];
+        }
+        let mut fill = grid.start.clone();
+        grid.order = vec![0; points.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            grid.order[fill[c] as usize] = i as u32;
+            fill[c] += 1;
+        }
+        grid
+    }
+}
+
+fn padded<S: Space>(x: S::V) -> [f64; 3] {
+    std::array::from_fn(|k| if k < S::DIM { x.get(k) } else { 0.0 })
+}
+
+/// All pairs `(i, j)`, `i < j`, with `|x_j - x_i| - r_i - r_j < skin`, sorted by `i` then `j`. The order does not
+/// depend on the thread count.
+pub fn near_pairs<S: Space>(position: &[S::V], radius: &[f64], skin: f64) -> Vec<(u32, u32)> {
+    if position.len() < 2 {
+        return vec![];
+    }
+    let points: Vec<[f64; 3]> = position.iter().map(|&x| padded::<S>(x)).collect();
+    let max_r = radius.iter().copied().fold(0.0, f64::max);
+    let grid = Grid::build(&points, 2.0 * max_r + skin);
+    let reach: [usize; 3] = std::array::from_fn(|k| usize::from(k < S::DIM));
+    (0..position.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .flat_map_iter(|i| {
+            let c = grid.coords(&points[i]);
+            let mut found: Vec<(u32, u32)> = Vec::new();
+            let lo: [usize; 3] = std::array::from_fn(|k| c[k].saturating_sub(reach[k]));
+            let hi: [usize; 3] = std::array::from_fn(|k| (c[k] + reach[k]).min(grid.dims[k] - 1));
+            for cz in lo[2]..=hi[2] {
+                for cy in lo[1]..=hi[1] {
+                    for cx in lo[0]..=hi[0] {
+                        let cell = grid.linear([cx, cy, cz]);
+                        for &j in
+                            &grid.order[grid.start[cell] as usize..grid.start[cell + 1] as usize]
+                        {
+                            let j = j as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let gap = (position[j] - position[i]).norm() - radius[i] - radius[j];
+                            if gap < skin {
+                                found.push((i as u32, j as u32));
+                            }
+                        }
+                    }
+                }
+            }
+            found.sort_unstable();
+            found
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use crate::space::{Vec3, D3};
+
+    #[test]
+    fn grid_finds_exactly_the_brute_force_pairs() {
+        let mut rng = Rng::new(3);
+        let n = 500;
+        let x: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::from_fn(|_| rng.range(0.0, 10.0)))
+            .collect();
+        let r: Vec<f64> = (0..n).map(|_| rng.range(0.1, 0.5)).collect();
+        let skin = 0.05;
+        let mut brute = vec![];
+        for i in 0..n {
+            for j in i + 1..n {
+                if (x[j] - x[i]).norm() - r[i] - r[j] < skin {
+                    brute.push((i as u32, j as u32));
+                }
+            }
+        }
+        assert!(!brute.is_empty());
+        assert_eq!(near_pairs::<D3>(&x, &r, skin), brute);
+    }
+}

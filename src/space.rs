@@ -1,0 +1,303 @@
+//! The two spaces the kernel runs in. Every other file is generic over [`Space`], so 2D disks and 3D spheres share
+//! one source and no hot loop branches on the dimension.
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
+
+/// A small fixed-size vector of reals: positions and forces, and also angular quantities (a scalar in 2D).
+pub trait Vector:
+    Copy
+    + Debug
+    + Default
+    + PartialEq
+    + Send
+    + Sync
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Neg<Output = Self>
+    + Mul<f64, Output = Self>
+    + AddAssign
+    + SubAssign
+{
+    const LEN: usize;
+    fn get(&self, k: usize) -> f64;
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    fn dot(self, other: Self) -> f64;
+
+    fn zero() -> Self {
+        Self::default()
+    }
+    fn norm2(self) -> f64 {
+        self.dot(self)
+    }
+    fn norm(self) -> f64 {
+        self.norm2().sqrt()
+    }
+    fn is_finite(self) -> bool {
+        (0..Self::LEN).all(|k| self.get(k).is_finite())
+    }
+    fn zip_map(self, other: Self, mut f: impl FnMut(f64, f64) -> f64) -> Self {
+        Self::from_fn(|k| f(self.get(k), other.get(k)))
+    }
+    fn max_abs(self) -> f64 {
+        (0..Self::LEN).fold(0.0, |m, k| m.max(self.get(k).abs()))
+    }
+}
+
+impl Vector for f64 {
+    const LEN: usize = 1;
+    fn get(&self, _k: usize) -> f64 {
+        *self
+    }
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        f(0)
+    }
+    fn dot(self, other: Self) -> f64 {
+        self * other
+    }
+}
+
+macro_rules! fixed_vector {
+    ($name:ident, $n:literal) => {
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        #[repr(C)]
+        pub struct $name(pub [f64; $n]);
+
+        impl Vector for $name {
+            const LEN: usize = $n;
+            #[inline(always)]
+            fn get(&self, k: usize) -> f64 {
+                self.0[k]
+            }
+            #[inline(always)]
+            fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+                $name(std::array::from_fn(f))
+            }
+            #[inline(always)]
+            fn dot(self, o: Self) -> f64 {
+                let mut s = 0.0;
+                for k in 0..$n {
+                    s += self.0[k] * o.0[k];
+                }
+                s
+            }
+        }
+        impl Add for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                $name(std::array::from_fn(|k| self.0[k] + o.0[k]))
+            }
+        }
+        impl Sub for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                $name(std::array::from_fn(|k| self.0[k] - o.0[k]))
+            }
+        }
+        impl Neg for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                $name(self.0.map(|x| -x))
+            }
+        }
+        impl Mul<f64> for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, s: f64) -> Self {
+                $name(self.0.map(|x| x * s))
+            }
+        }
+        impl AddAssign for $name {
+            #[inline(always)]
+            fn add_assign(&mut self, o: Self) {
+                *self = *self + o;
+            }
+        }
+        impl SubAssign for $name {
+            #[inline(always)]
+            fn sub_assign(&mut self, o: Self) {
+                *self = *self - o;
+            }
+        }
+    };
+}
+
+fixed_vector!(Vec2, 2);
+fixed_vector!(Vec3, 3);
+
+/// Geometric properties of a parallel bond's cross-section (P&C 2004, eq. 9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    pub area: f64,
+    pub inertia: f64,
+    /// Polar moment; zero in 2D, where a bond carries no twist.
+    pub polar: f64,
+}
+
+/// 2D (disks of unit thickness, scalar rotation about z) or 3D (spheres, vector rotation).
+pub trait Space: Copy + Debug + Default + Send + Sync + 'static {
+    type V: Vector;
+    type A: Vector;
+    const DIM: usize;
+
+    /// `a x b`: a moment from a lever arm and a force.
+    fn cross(a: Self::V, b: Self::V) -> Self::A;
+    /// `w x r`: the velocity of a point at `r` on a body spinning at `w`.
+    fn spin_cross(w: Self::A, r: Self::V) -> Self::V;
+    /// The component of an angular quantity about the axis `n` (the twist); always zero in 2D.
+    fn twist_scalar(w: Self::A, n: Self::V) -> f64;
+    /// The angular quantity `t n` about the axis `n`; always zero in 2D.
+    fn about_axis(t: f64, n: Self::V) -> Self::A;
+    /// The part of an angular quantity about the axis `n`.
+    #[inline(always)]
+    fn twist(w: Self::A, n: Self::V) -> Self::A {
+        Self::about_axis(Self::twist_scalar(w, n), n)
+    }
+    /// Rotates an angular quantity by the small rotation `rot`; a 2D angle is unchanged by in-plane rotation.
+    fn rotate_angular(a: Self::A, rot: Self::A) -> Self::A;
+
+    fn ball_volume(radius: f64) -> f64;
+    fn ball_inertia(mass: f64, radius: f64) -> f64;
+    /// Contact area used by the deformability method: `2 r t` in 2D (t = 1), `pi r^2` in 3D.
+    fn contact_area(r: f64) -> f64;
+    fn bond_section(rbar: f64) -> Section;
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct D2;
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct D3;
+
+impl Space for D2 {
+    type V = Vec2;
+    type A = f64;
+    const DIM: usize = 2;
+
+    #[inline(always)]
+    fn cross(a: Vec2, b: Vec2) -> f64 {
+        a.0[0] * b.0[1] - a.0[1] * b.0[0]
+    }
+    #[inline(always)]
+    fn spin_cross(w: f64, r: Vec2) -> Vec2 {
+        Vec2([-w * r.0[1], w * r.0[0]])
+    }
+    #[inline(always)]
+    fn twist_scalar(_w: f64, _n: Vec2) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn about_axis(_t: f64, _n: Vec2) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn rotate_angular(a: f64, _rot: f64) -> f64 {
+        a
+    }
+    fn ball_volume(radius: f64) -> f64 {
+        std::f64::consts::PI * radius * radius
+    }
+    fn ball_inertia(mass: f64, radius: f64) -> f64 {
+        0.5 * mass * radius * radius
+    }
+    #[inline(always)]
+    fn contact_area(r: f64) -> f64 {
+        2.0 * r
+    }
+    fn bond_section(rbar: f64) -> Section {
+        Section {
+            area: 2.0 * rbar,
+            inertia: 2.0 * rbar.powi(3) / 3.0,
+            polar: 0.0,
+        }
+    }
+}
+
+impl Space for D3 {
+    type V = Vec3;
+    type A = Vec3;
+    const DIM: usize = 3;
+
+    #[inline(always)]
+    fn cross(a: Vec3, b: Vec3) -> Vec3 {
+        let (a, b) = (a.0, b.0);
+        Vec3([
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ])
+    }
+    #[inline(always)]
+    fn spin_cross(w: Vec3, r: Vec3) -> Vec3 {
+        Self::cross(w, r)
+    }
+    #[inline(always)]
+    fn twist_scalar(w: Vec3, n: Vec3) -> f64 {
+        w.dot(n)
+    }
+    #[inline(always)]
+    fn about_axis(t: f64, n: Vec3) -> Vec3 {
+        n * t
+    }
+    #[inline(always)]
+    fn rotate_angular(a: Vec3, rot: Vec3) -> Vec3 {
+        a + Self::cross(rot, a)
+    }
+    fn ball_volume(radius: f64) -> f64 {
+        4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)
+    }
+    fn ball_inertia(mass: f64, radius: f64) -> f64 {
+        0.4 * mass * radius * radius
+    }
+    #[inline(always)]
+    fn contact_area(r: f64) -> f64 {
+        std::f64::consts::PI * r * r
+    }
+    fn bond_section(rbar: f64) -> Section {
+        let inertia = std::f64::consts::PI * rbar.powi(4) / 4.0;
+        Section {
+            area: std::f64::consts::PI * rbar * rbar,
+            inertia,
+            polar: 2.0 * inertia,
+        }
+    }
+}
+
+/// Carries a stored shear vector from the old contact plane (normal `n_old`) into the new one (normal `n`),
+/// including the rigid spin `spin_dt` about the normal, then restores its length (PFC's "rotate with the
+/// contact plane"; the projection keeps it in the plane, the rescale keeps rounding from shrinking it).
+#[inline(always)]
+pub fn carry_shear<S: Space>(fs: S::V, n_old: S::V, n: S::V, spin_dt: S::A) -> S::V {
+    let len = fs.norm();
+    if len == 0.0 {
+        return fs;
+    }
+    let mut f = fs + S::spin_cross(S::cross(n_old, n), fs);
+    f += S::spin_cross(S::twist(spin_dt, n), f);
+    f -= n * f.dot(n);
+    let new_len = f.norm();
+    if new_len > 0.0 {
+        f * (len / new_len)
+    } else {
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn carry_shear_follows_a_rotated_plane_in_2d() {
+        let n_old = Vec2([1.0, 0.0]);
+        let a: f64 = 0.01;
+        let n = Vec2([a.cos(), a.sin()]);
+        let f = carry_shear::<D2>(Vec2([0.0, 2.0]), n_old, n, 0.0);
+        assert!((f.norm() - 2.0).abs() < 1e-12);
+        assert!(f.dot(n).abs() < 1e-12);
+        assert!(f.0[1] > 0.0);
+    }
+}

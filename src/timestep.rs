@@ -1,0 +1,32 @@
+//! The critical timestep from the current contact stiffnesses (PFC's estimate): a ball of mass `m` held by
+//! springs of summed stiffness `K` is stable for `dt < sqrt(m / K)` (half the exact limit `2 sqrt(m/K)` of a
+//! single spring, leaving room for contacts acting together); the rotational analogue uses `I` and the
+//! rotational stiffness.
+
+use crate::ball::Fixity;
+
+#[inline(always)]
+pub fn ball_critical_dt(mass: f64, inertia: f64, kt: f64, kr: f64, fixity: Fixity) -> f64 {
+    let translational = if fixity.translation || kt <= 0.0 {
+        f64::INFINITY
+    } else {
+        (mass / kt).sqrt()
+    };
+    let rotational = if fixity.rotation || kr <= 0.0 {
+        f64::INFINITY
+    } else {
+        (inertia / kr).sqrt()
+    };
+    translational.min(rotational)
+}
+
+/// The smaller of two `(dt, ball)` candidates, ties to the lower index, so the limiting ball does not depend on
+/// how a parallel reduction was split.
+#[inline(always)]
+pub fn min_dt(a: (f64, usize), b: (f64, usize)) -> (f64, usize) {
+    if a.0 < b.0 || (a.0 == b.0 && a.1 < b.1) {
+        a
+    } else {
+        b
+    }
+}

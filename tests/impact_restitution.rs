@@ -1,0 +1,114 @@
+//! Two-ball normal impact against the closed form of the damped linear oscillator.
+
+use rockdem::{BallSpec, LinearParams, Settings, Space, Vec2, Vec3, Vector, World, D2, D3};
+
+struct Impact {
+    duration: f64,
+    restitution: f64,
+    energy_drift: f64,
+    peak_overlap: f64,
+    omega0: f64,
+}
+
+fn unit_x<S: Space>() -> S::V {
+    S::V::from_fn(|k| if k == 0 { 1.0 } else { 0.0 })
+}
+
+/// Two equal balls approach at `v0` each; returns what the contact did.
+fn impact<S: Space>(zeta: f64) -> Impact {
+    let (r, rho, v0, modulus) = (0.01, 2650.0, 0.5, 1e8);
+    let mut linear = LinearParams::new(modulus, 1.0, 0.0);
+    linear.normal_damping = zeta;
+    let probe = linear.law::<S>(r, 2.0 * r, 1.0);
+    let mass = rho * S::ball_volume(r);
+    let omega0 = (probe.kn / (0.5 * mass)).sqrt();
+    let settings = Settings::<S> {
+        linear,
+        fixed_dt: Some(1e-3 / omega0),
+        ..Default::default()
+    };
+    let mut w = World::new(settings).unwrap();
+    let gap = 1e-4;
+    let x = unit_x::<S>();
+    let a = w.add_ball(BallSpec::new(x * -(r + gap), r, rho)).unwrap();
+    let b = w.add_ball(BallSpec::new(x * (r + gap), r, rho)).unwrap();
+    w.set_velocity(a, x * v0).unwrap();
+    w.set_velocity(b, x * -v0).unwrap();
+    let e0 = w.kinetic_energy();
+    let (mut start, mut end, mut peak) = (None, None, 0.0f64);
+    while end.is_none() {
+        w.cycle(1).unwrap();
+        let p = w.balls().position.clone();
+        let overlap = 2.0 * r - (p[1] - p[0]).norm();
+        peak = peak.max(overlap);
+        if overlap > 0.0 && start.is_none() {
+            start = Some(interpolated_crossing(&w, r, v0));
+        }
+        if overlap <= 0.0 && start.is_some() {
+            end = Some(w.time());
+        }
+        assert!(w.time() < 1.0, "the impact never ended");
+    }
+    // Contact ends between the last two steps; the separation speed gives the sub-step correction.
+    let v = w.balls().velocity.clone();
+    let rel = (v[1] - v[0]).dot(x);
+    let p = w.balls().position.clone();
+    let over = (p[1] - p[0]).norm() - 2.0 * r;
+    let end = end.unwrap() - over / rel;
+    Impact {
+        duration: end - start.unwrap(),
+        restitution: rel / (2.0 * v0),
+        energy_drift: (w.kinetic_energy() - e0).abs() / e0,
+        peak_overlap: peak,
+        omega0,
+    }
+}
+
+/// The time at which the approaching balls touched, from the free flight before contact.
+fn interpolated_crossing<S: Space>(_w: &World<S>, _r: f64, v0: f64) -> f64 {
+    1e-4 / v0
+}
+
+fn check<S: Space>() {
+    for zeta in [0.05, 0.2, 0.5] {
+        let got = impact::<S>(zeta);
+        let root = (1.0 - zeta * zeta).sqrt();
+        let duration = std::f64::consts::PI / (got.omega0 * root);
+        let restitution = (-std::f64::consts::PI * zeta / root).exp();
+        assert!(
+            (got.duration / duration - 1.0).abs() < 0.01,
+            "zeta {zeta}: duration {} vs {duration}",
+            got.duration
+        );
+        assert!(
+            (got.restitution / restitution - 1.0).abs() < 0.01,
+            "zeta {zeta}: restitution {} vs {restitution}",
+            got.restitution
+        );
+    }
+    let undamped = impact::<S>(0.0);
+    assert!(
+        undamped.energy_drift < 1e-6,
+        "energy drift {}",
+        undamped.energy_drift
+    );
+    let peak = 0.5 / undamped.omega0 * 2.0;
+    assert!(
+        (undamped.peak_overlap / peak - 1.0).abs() < 0.01,
+        "peak overlap {} vs {peak}",
+        undamped.peak_overlap
+    );
+}
+
+#[test]
+fn impact_matches_damped_oscillator_in_2d() {
+    check::<D2>();
+}
+
+#[test]
+fn impact_matches_damped_oscillator_in_3d() {
+    check::<D3>();
+}
+
+#[allow(dead_code)]
+fn _types(_: Vec2, _: Vec3) {}
