@@ -35,6 +35,19 @@ impl Error {
     }
 }
 
+/// A rejected micro-parameter file keeps its message and the field it names.
+impl From<crate::micro::MicroError> for Error {
+    fn from(e: crate::micro::MicroError) -> Self {
+        Error::invalid(e.field().unwrap_or("micro file"), e.to_string())
+    }
+}
+
+impl From<crate::fit::FitError> for Error {
+    fn from(e: crate::fit::FitError) -> Self {
+        Error::invalid("fit", e.to_string())
+    }
+}
+
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Refuses NaN and infinities and, where asked, values that are not strictly positive.

@@ -8,10 +8,13 @@
 pub mod ball;
 pub mod contact;
 pub mod error;
+pub mod fit;
 pub mod grid;
+pub mod micro;
 pub mod rng;
 pub mod space;
 pub mod timestep;
+pub mod units;
 pub mod wall;
 pub mod world;
 
