@@ -266,6 +266,11 @@ impl Space for D3 {
     }
 }
 
+/// The unit vector along axis `k`.
+pub fn unit<V: Vector>(k: usize) -> V {
+    V::from_fn(|c| if c == k { 1.0 } else { 0.0 })
+}
+
 /// Carries a stored shear vector from the old contact plane (normal `n_old`) into the new one (normal `n`),
 /// including the rigid spin `spin_dt` about the normal, then restores its length (PFC's "rotate with the
 /// contact plane"; the projection keeps it in the plane, the rescale keeps rounding from shrinking it).

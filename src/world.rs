@@ -170,7 +170,40 @@ pub struct World<S: Space> {
     stale: bool,
     breaks: Vec<BondBreak<S>>,
     times: StageTimes,
+    threads: usize,
     pool: Option<rayon::ThreadPool>,
+}
+
+/// A copy of the world, state and history; the copy gets a thread pool of its own of the same size.
+impl<S: Space> Clone for World<S> {
+    fn clone(&self) -> Self {
+        let mut w = World {
+            balls: self.balls.clone(),
+            walls: self.walls.clone(),
+            settings: self.settings.clone(),
+            linear: self.linear.clone(),
+            wall_contacts: self.wall_contacts.clone(),
+            bonds: self.bonds.clone(),
+            reference: self.reference.clone(),
+            skin: self.skin,
+            scratch: self.scratch.clone(),
+            critical_dt: self.critical_dt,
+            limiting_ball: self.limiting_ball,
+            dt: self.dt,
+            max_speed: self.max_speed,
+            time: self.time,
+            step: self.step,
+            stale: self.stale,
+            breaks: self.breaks.clone(),
+            times: self.times,
+            threads: 0,
+            pool: None,
+        };
+        // Building a pool of a size that worked before does not fail short of the OS refusing threads, and
+        // then the copy still runs correctly on rayon's global pool.
+        let _ = w.set_threads(self.threads);
+        w
+    }
 }
 
 impl<S: Space> World<S> {
@@ -195,6 +228,7 @@ impl<S: Space> World<S> {
             stale: true,
             breaks: vec![],
             times: StageTimes::default(),
+            threads: 0,
             pool: None,
         })
     }
@@ -211,6 +245,7 @@ impl<S: Space> World<S> {
                 .map_err(|e| Error::invalid("threads", e.to_string()))?;
             Some(pool)
         };
+        self.threads = threads;
         Ok(())
     }
 
@@ -289,6 +324,29 @@ impl<S: Space> World<S> {
         self.walls.push(wall);
         self.stale = true;
         self.walls.len() - 1
+    }
+
+    /// Removes a wall and its contacts; the walls after it move down one index.
+    pub fn remove_wall(&mut self, k: usize) -> Result<()> {
+        if k >= self.walls.len() {
+            return Err(Error::NotFound {
+                what: "wall",
+                id: k as u64,
+            });
+        }
+        self.walls.remove(k);
+        let c = &self.wall_contacts;
+        let kept: Vec<usize> = (0..c.len()).filter(|&e| c.wall[e] as usize != k).collect();
+        let shift = |w: u32| if w as usize > k { w - 1 } else { w };
+        self.wall_contacts = WallContacts {
+            ball: kept.iter().map(|&e| c.ball[e]).collect(),
+            wall: kept.iter().map(|&e| shift(c.wall[e])).collect(),
+            cur: kept.iter().map(|&e| c.cur[e]).collect(),
+            nxt: kept.iter().map(|&e| c.cur[e]).collect(),
+            offsets: vec![],
+        };
+        self.stale = true;
+        Ok(())
     }
 
     pub fn walls(&self) -> &[Wall<S>] {
@@ -503,6 +561,14 @@ impl<S: Space> World<S> {
             })
     }
 
+    pub fn wall_contact_count(&self) -> usize {
+        self.wall_contacts
+            .cur
+            .iter()
+            .filter(|s| s.state.gap < 0.0)
+            .count()
+    }
+
     pub fn contact_count(&self) -> usize {
         self.linear.cur.iter().filter(|s| s.state.gap < 0.0).count()
     }
@@ -532,6 +598,76 @@ impl<S: Space> World<S> {
 
     pub fn kinetic_energy(&self) -> f64 {
         self.balls.kinetic_energy()
+    }
+
+    /// Touching contacts of each ball (ball-ball, intact bonds, walls), by ball index.
+    pub fn contacts_per_ball(&self) -> Vec<u32> {
+        let mut count = vec![0u32; self.balls.len()];
+        let touching = self
+            .linear
+            .pairs
+            .iter()
+            .zip(&self.linear.cur)
+            .filter(|(_, s)| s.state.gap < 0.0);
+        let bonded: HashSet<(u32, u32)> =
+            (self.bonds.contacts.pairs.iter().zip(&self.bonds.intact))
+                .filter(|(_, &ok)| ok)
+                .map(|(p, _)| *p)
+                .collect();
+        let linear_only = touching.map(|(p, _)| *p).filter(|p| !bonded.contains(p));
+        for (i, j) in linear_only.chain(bonded.iter().copied()) {
+            count[i as usize] += 1;
+            count[j as usize] += 1;
+        }
+        for (b, s) in self.wall_contacts.ball.iter().zip(&self.wall_contacts.cur) {
+            if s.state.gap < 0.0 {
+                count[*b as usize] += 1;
+            }
+        }
+        count
+    }
+
+    /// Mean out-of-balance force over the free balls divided by the mean contact force: the usual measure of
+    /// how close an assembly is to static equilibrium (0 when it is there).
+    pub fn unbalanced_force_ratio(&self) -> f64 {
+        let b = &self.balls;
+        let free: Vec<usize> = (0..b.len()).filter(|&i| !b.fixity[i].translation).collect();
+        let unbalanced: f64 = free
+            .iter()
+            .map(|&i| (b.force[i] + b.external_force[i] + self.settings.gravity * b.mass[i]).norm())
+            .sum::<f64>()
+            / free.len().max(1) as f64;
+        let forces = self
+            .linear
+            .cur
+            .iter()
+            .filter(|s| s.state.gap < 0.0)
+            .map(|s| s.out.force.norm());
+        let walls = self
+            .wall_contacts
+            .cur
+            .iter()
+            .filter(|s| s.state.gap < 0.0)
+            .map(|s| s.out.force.norm());
+        let bonds = self
+            .bonds
+            .contacts
+            .cur
+            .iter()
+            .map(|s| s.out.force.norm())
+            .filter(|&f| f > 0.0);
+        let (sum, n) = forces
+            .chain(walls)
+            .chain(bonds)
+            .fold((0.0, 0usize), |(s, n), f| (s + f, n + 1));
+        if n == 0 || sum == 0.0 {
+            return if unbalanced == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            };
+        }
+        unbalanced / (sum / n as f64)
     }
 
     // ---- the cycle ------------------------------------------------------------------------------------

@@ -1,0 +1,588 @@
+//! Specimen genesis (Potyondy & Cundall 2004, section 3.1, and PFC's material-modeling practice): a vessel of
+//! walls in the specimen's shape, radii drawn uniformly in `[R_min, m_r R_min]`, balls placed at half size and
+//! expanded to the target porosity, frictionless settling, a small isotropic stress by servo walls, floater
+//! removal, bonds between every pair closer than a gap tolerance, locked-in bond forces reset, release.
+//! Everything is drawn from one seed, so a specimen is the same bit for bit for any thread count.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use crate::ball::BallSpec;
+use crate::contact::linear::LinearParams;
+use crate::contact::parallel_bond::{BondParams, Strength};
+use crate::error::{Error, Result};
+use crate::micro::{MicroParams, Shape};
+use crate::rng::Rng;
+use crate::space::{Space, Vector};
+use crate::wall::Wall;
+use crate::world::{Settings, World};
+
+/// Facets of the polygonal vessel that stands in for a circular one; 32 makes its area 0.3% above the circle's.
+pub(crate) const FACETS: usize = 32;
+/// Balls start at this fraction of their radius, loose enough to place without overlap.
+const START_SIZE: f64 = 0.5;
+const EXPANSION_STAGES: usize = 10;
+const STEPS_PER_STAGE: u64 = 100;
+/// Static equilibrium for genesis purposes: mean unbalanced force below this fraction of the mean contact force.
+const EQUILIBRIUM: f64 = 1e-2;
+const MAX_SETTLE_STEPS: u64 = 40_000;
+/// Fewer contacts than this make a ball a floater (P&C 2004: three).
+const FLOATER_CONTACTS: u32 = 3;
+/// Each round a floater's radius grows by this factor; after the last round the remaining floaters are removed.
+const FLOATER_GROWTH: f64 = 1.003;
+const FLOATER_ROUNDS: usize = 30;
+
+/// The specimen shapes; the axial (loading) direction is the last axis (z in 3D, y in 2D).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpecimenShape {
+    /// 3D cylinder with its axis along z.
+    Cylinder { diameter: f64, height: f64 },
+    /// 3D prism (width along x, depth along y) or 2D rectangle (depth unused).
+    Prism { width: f64, depth: f64, height: f64 },
+    /// Brazilian disc: its faces normal to y in 3D (thickness along y); in 2D a circle.
+    Disc { diameter: f64, thickness: f64 },
+}
+
+impl SpecimenShape {
+    /// The shape a micro file's specimen describes, in `dim` dimensions (a cylinder becomes its axial section
+    /// in 2D, a rectangle becomes a square prism in 3D).
+    pub fn from_micro(micro: &MicroParams, dim: usize) -> Result<Self> {
+        let s = &micro.specimen;
+        let side = s
+            .diameter
+            .or(s.width)
+            .ok_or_else(|| Error::invalid("specimen.diameter", "missing"))?;
+        Ok(match (s.shape, dim) {
+            (Shape::Cylinder, 3) => SpecimenShape::Cylinder {
+                diameter: side,
+                height: s.height,
+            },
+            (Shape::Prism, 3) | (Shape::Rectangle, 3) => SpecimenShape::Prism {
+                width: side,
+                depth: s.depth.unwrap_or(side),
+                height: s.height,
+            },
+            (_, 2) => SpecimenShape::Prism {
+                width: side,
+                depth: 1.0,
+                height: s.height,
+            },
+            (_, d) => return Err(Error::invalid("dim", format!("{d} is not 2 or 3"))),
+        })
+    }
+
+    /// The Brazilian disc cut from the same specimen: its diameter, half as thick (ISRM suggests t/D = 0.5).
+    pub fn brazilian_disc(&self) -> Self {
+        let diameter = match *self {
+            SpecimenShape::Cylinder { diameter, .. } => diameter,
+            SpecimenShape::Prism { width, .. } => width,
+            disc @ SpecimenShape::Disc { .. } => return disc,
+        };
+        SpecimenShape::Disc {
+            diameter,
+            thickness: 0.5 * diameter,
+        }
+    }
+}
+
+/// A planar face of the vessel: point, inward normal, area.
+#[derive(Clone, Copy, Debug)]
+struct Face<S: Space> {
+    point: S::V,
+    normal: S::V,
+    area: f64,
+}
+
+/// A convex vessel of planar faces centred on the origin.
+#[derive(Clone, Debug)]
+pub struct Vessel<S: Space> {
+    faces: Vec<Face<S>>,
+    shape: SpecimenShape,
+}
+
+fn axis<S: Space>(k: usize) -> S::V {
+    crate::space::unit(k)
+}
+
+impl<S: Space> Vessel<S> {
+    pub fn new(shape: SpecimenShape) -> Result<Self> {
+        let faces = match shape {
+            SpecimenShape::Prism {
+                width,
+                depth,
+                height,
+            } => {
+                let extent: Vec<f64> = if S::DIM == 2 {
+                    vec![width, height]
+                } else {
+                    vec![width, depth, height]
+                };
+                Self::cuboid(&extent)
+            }
+            SpecimenShape::Cylinder { diameter, height } => {
+                if S::DIM != 3 {
+                    return Err(Error::invalid("specimen.shape", "a cylinder needs 3D"));
+                }
+                Self::round(diameter, height, 2)
+            }
+            SpecimenShape::Disc {
+                diameter,
+                thickness,
+            } => Self::round(diameter, thickness, 1),
+        };
+        for f in &faces {
+            crate::error::positive("specimen size", f.area)?;
+        }
+        Ok(Vessel { faces, shape })
+    }
+
+    fn cuboid(extent: &[f64]) -> Vec<Face<S>> {
+        let mut faces = vec![];
+        for k in 0..S::DIM {
+            let area: f64 = (0..S::DIM).filter(|&c| c != k).map(|c| extent[c]).product();
+            for sign in [1.0, -1.0] {
+                faces.push(Face {
+                    point: axis::<S>(k) * (sign * 0.5 * extent[k]),
+                    normal: axis::<S>(k) * -sign,
+                    area,
+                });
+            }
+        }
+        faces
+    }
+
+    /// A regular polygon of facets circumscribing the circle of `diameter` in the plane normal to `axis_k`
+    /// (in 2D the polygon is the whole vessel), capped by two faces `length` apart in 3D.
+    fn round(diameter: f64, length: f64, axis_k: usize) -> Vec<Face<S>> {
+        let radius = 0.5 * diameter;
+        let (a, b) = if S::DIM == 2 {
+            (0, 1)
+        } else {
+            ((axis_k + 1) % 3, (axis_k + 2) % 3)
+        };
+        let side = 2.0 * radius * (std::f64::consts::PI / FACETS as f64).tan();
+        let area = if S::DIM == 2 { side } else { side * length };
+        let mut faces: Vec<Face<S>> = (0..FACETS)
+            .map(|k| {
+                let t = std::f64::consts::TAU * (k as f64 + 0.5) / FACETS as f64;
+                let out = axis::<S>(a) * t.cos() + axis::<S>(b) * t.sin();
+                Face {
+                    point: out * radius,
+                    normal: -out,
+                    area,
+                }
+            })
+            .collect();
+        if S::DIM == 3 {
+            let cap =
+                FACETS as f64 * radius * radius * (std::f64::consts::PI / FACETS as f64).tan();
+            for sign in [1.0, -1.0] {
+                let n = axis::<S>(axis_k);
+                faces.push(Face {
+                    point: n * (sign * 0.5 * length),
+                    normal: n * -sign,
+                    area: cap,
+                });
+            }
+        }
+        faces
+    }
+
+    /// Distance of the origin from each face, as the walls now stand.
+    fn distances(walls: &[Wall<S>]) -> Vec<f64> {
+        walls.iter().map(|w| -w.point.dot(w.normal)).collect()
+    }
+
+    /// The vessel's volume (area in 2D) with its faces at distances `d` from the centre.
+    fn volume(&self, d: &[f64]) -> f64 {
+        match self.shape {
+            SpecimenShape::Prism { .. } => (0..S::DIM).map(|k| d[2 * k] + d[2 * k + 1]).product(),
+            SpecimenShape::Cylinder { .. } | SpecimenShape::Disc { .. } => {
+                let r = d[..FACETS].iter().sum::<f64>() / FACETS as f64;
+                let polygon = FACETS as f64 * r * r * (std::f64::consts::PI / FACETS as f64).tan();
+                if S::DIM == 2 {
+                    polygon
+                } else {
+                    polygon * (d[FACETS] + d[FACETS + 1])
+                }
+            }
+        }
+    }
+
+    fn contains(&self, x: S::V, margin: f64) -> bool {
+        self.faces
+            .iter()
+            .all(|f| (x - f.point).dot(f.normal) >= margin)
+    }
+
+    fn bounding_half_extent(&self) -> f64 {
+        self.faces
+            .iter()
+            .map(|f| f.point.norm())
+            .fold(0.0, f64::max)
+            * (S::DIM as f64).sqrt()
+    }
+}
+
+/// The micro parameters as the kernel uses them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    pub linear: LinearParams,
+    pub bond: BondParams,
+    pub density: f64,
+    pub local_damping: f64,
+    pub min_radius: f64,
+    pub max_radius: f64,
+    pub porosity: f64,
+    pub seed: u64,
+}
+
+impl Material {
+    pub fn from_micro(m: &MicroParams) -> Self {
+        Material {
+            linear: LinearParams::new(m.e_c, m.k_r, m.mu),
+            bond: BondParams {
+                modulus: m.ebar_c,
+                stiffness_ratio: m.kbar_r,
+                radius_multiplier: m.lambda,
+                tensile: Strength {
+                    mean: m.bond_tensile_mean,
+                    std: m.bond_tensile_std,
+                },
+                cohesion: Strength {
+                    mean: m.bond_cohesion_mean,
+                    std: m.bond_cohesion_std,
+                },
+                friction_angle: m.bond_friction_angle,
+            },
+            density: m.density,
+            local_damping: m.local_damping,
+            min_radius: 0.5 * m.d_min,
+            max_radius: 0.5 * m.d_min * m.m_r,
+            porosity: m.porosity,
+            seed: m.seed,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GenesisReport {
+    pub balls: usize,
+    pub porosity: f64,
+    /// Mean ball-ball contacts per ball before release.
+    pub coordination: f64,
+    /// Floaters that grew until held, and those removed because growing did not hold them.
+    pub floaters_grown: usize,
+    pub floaters_removed: usize,
+    /// Mean stress on the vessel when the bonds were installed.
+    pub isotropic_stress: f64,
+    pub bonds: usize,
+    pub steps: u64,
+    pub wall_s: f64,
+}
+
+/// How genesis is run; the defaults follow P&C 2004.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GenesisOptions {
+    /// Isotropic stress installed before bonding (about 1% of the expected strength).
+    pub isotropic_stress: f64,
+    /// Pairs closer than this fraction of the mean radius are bonded.
+    pub gap_tolerance: f64,
+    pub threads: usize,
+}
+
+impl Default for GenesisOptions {
+    fn default() -> Self {
+        GenesisOptions {
+            isotropic_stress: 0.1e6,
+            gap_tolerance: 1e-6,
+            threads: 0,
+        }
+    }
+}
+
+/// A bonded specimen, released from its vessel, with what genesis measured on the way.
+pub struct Specimen<S: Space> {
+    pub world: World<S>,
+    pub report: GenesisReport,
+    pub shape: SpecimenShape,
+}
+
+pub fn generate<S: Space>(
+    material: &Material,
+    shape: SpecimenShape,
+    options: &GenesisOptions,
+) -> Result<Specimen<S>> {
+    let clock = Instant::now();
+    material.linear.validate("micro.contact")?;
+    material.bond.validate()?;
+    let vessel = Vessel::<S>::new(shape)?;
+    let mut rng = Rng::new(material.seed);
+    let radii = draw_radii::<S>(material, &vessel, &mut rng)?;
+    let positions = place(&vessel, &radii, &mut rng)?;
+
+    let frictionless = LinearParams {
+        friction: 0.0,
+        ..material.linear
+    };
+    let settings = Settings::<S> {
+        local_damping: material.local_damping.max(0.7),
+        linear: frictionless,
+        ..Default::default()
+    };
+    let mut world = World::new(settings)?;
+    world.set_threads(options.threads)?;
+    for (x, &r) in positions.iter().zip(&radii) {
+        world.add_ball(BallSpec::new(*x, START_SIZE * r, material.density))?;
+    }
+    for f in &vessel.faces {
+        world.add_wall(Wall::new(f.point, f.normal, frictionless)?);
+    }
+
+    expand(&mut world, &radii)?;
+    settle(&mut world)?;
+    install_isotropic_stress(
+        &mut world,
+        &vessel,
+        options.isotropic_stress,
+        material.linear.modulus,
+    )?;
+    let (floaters_grown, floaters_removed) = eliminate_floaters(&mut world)?;
+    let isotropic_stress = mean_face_stress(&world, &vessel);
+
+    let counts = world.contacts_per_ball();
+    let ball_contacts =
+        counts.iter().map(|&c| c as usize).sum::<usize>() - world.wall_contact_count();
+    let coordination = ball_contacts as f64 / world.balls().len() as f64;
+    let solid: f64 = world
+        .balls()
+        .radius
+        .iter()
+        .map(|&r| S::ball_volume(r))
+        .sum();
+    let porosity = 1.0 - solid / vessel.volume(&Vessel::distances(world.walls()));
+
+    world.set_bond_params(material.bond, material.seed ^ 0xB0D5)?;
+    let mean_radius = world.balls().radius.iter().sum::<f64>() / world.balls().len() as f64;
+    let bonds = world.install_bonds(options.gap_tolerance * mean_radius)?;
+    world.reset_contact_forces();
+    release(&mut world, material)?;
+
+    let report = GenesisReport {
+        balls: world.balls().len(),
+        porosity,
+        coordination,
+        floaters_grown,
+        floaters_removed,
+        isotropic_stress,
+        bonds,
+        steps: world.steps(),
+        wall_s: clock.elapsed().as_secs_f64(),
+    };
+    Ok(Specimen {
+        world,
+        report,
+        shape,
+    })
+}
+
+/// Radii uniform in `[R_min, R_max]`, as many as fill the vessel to the target porosity, then scaled together so
+/// the solid volume is exactly `(1 - n) V`.
+fn draw_radii<S: Space>(m: &Material, vessel: &Vessel<S>, rng: &mut Rng) -> Result<Vec<f64>> {
+    if !(0.0..1.0).contains(&m.porosity) {
+        return Err(Error::invalid("micro.porosity", "must lie in [0, 1)"));
+    }
+    crate::error::positive("micro.D_min", m.min_radius)?;
+    if m.max_radius < m.min_radius {
+        return Err(Error::invalid("micro.m_r", "D_max must not be below D_min"));
+    }
+    let d: Vec<f64> = vessel
+        .faces
+        .iter()
+        .map(|f| -f.point.dot(f.normal))
+        .collect();
+    let target = (1.0 - m.porosity) * vessel.volume(&d);
+    let mut radii = vec![];
+    let mut solid = 0.0;
+    while solid < target {
+        let r = rng.range(m.min_radius, m.max_radius);
+        solid += S::ball_volume(r);
+        radii.push(r);
+        if radii.len() > 5_000_000 {
+            return Err(Error::invalid(
+                "specimen",
+                "more than 5 million balls: check D_min against the specimen size",
+            ));
+        }
+    }
+    let scale = (target / solid).powf(1.0 / S::DIM as f64);
+    Ok(radii.into_iter().map(|r| r * scale).collect())
+}
+
+/// Random positions inside the vessel at which the balls, at `START_SIZE` of their radius, do not overlap.
+fn place<S: Space>(vessel: &Vessel<S>, radii: &[f64], rng: &mut Rng) -> Result<Vec<S::V>> {
+    let cell = 2.0 * START_SIZE * radii.iter().copied().fold(0.0, f64::max);
+    let key = |x: S::V| -> [i64; 3] {
+        std::array::from_fn(|k| {
+            if k < S::DIM {
+                (x.get(k) / cell).floor() as i64
+            } else {
+                0
+            }
+        })
+    };
+    let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    let mut placed: Vec<S::V> = Vec::with_capacity(radii.len());
+    let half = vessel.bounding_half_extent();
+    for (i, &r) in radii.iter().enumerate() {
+        let r = START_SIZE * r;
+        let mut attempts = 0;
+        let x = loop {
+            attempts += 1;
+            if attempts > 10_000 {
+                return Err(Error::invalid(
+                    "micro.porosity",
+                    "could not place the balls; the porosity is too low",
+                ));
+            }
+            let x = S::V::from_fn(|_| rng.range(-half, half));
+            if !vessel.contains(x, r) {
+                continue;
+            }
+            let c = key(x);
+            let clear = neighbour_cells::<S>(c).all(|n| {
+                cells.get(&n).is_none_or(|list| {
+                    list.iter()
+                        .all(|&j| (placed[j] - x).norm() >= r + START_SIZE * radii[j])
+                })
+            });
+            if clear {
+                break x;
+            }
+        };
+        cells.entry(key(x)).or_default().push(i);
+        placed.push(x);
+    }
+    Ok(placed)
+}
+
+fn neighbour_cells<S: Space>(c: [i64; 3]) -> impl Iterator<Item = [i64; 3]> {
+    let z = if S::DIM == 3 { -1..=1 } else { 0..=0 };
+    z.flat_map(move |dz| {
+        (-1..=1).flat_map(move |dy| (-1..=1).map(move |dx| [c[0] + dx, c[1] + dy, c[2] + dz]))
+    })
+}
+
+/// Grows every ball from `START_SIZE` to its full radius in stages, cycling between them.
+fn expand<S: Space>(world: &mut World<S>, radii: &[f64]) -> Result<()> {
+    let ids = world.balls().id.clone();
+    for stage in 1..=EXPANSION_STAGES {
+        let f = START_SIZE + (1.0 - START_SIZE) * stage as f64 / EXPANSION_STAGES as f64;
+        for (&id, &r) in ids.iter().zip(radii) {
+            world.set_radius(id, f * r)?;
+        }
+        world.cycle(STEPS_PER_STAGE)?;
+    }
+    Ok(())
+}
+
+fn settle<S: Space>(world: &mut World<S>) -> Result<()> {
+    let start = world.steps();
+    while world.steps() - start < MAX_SETTLE_STEPS {
+        world.cycle(200)?;
+        if world.unbalanced_force_ratio() < EQUILIBRIUM {
+            break;
+        }
+    }
+    Ok(())
+}
+
+fn mean_face_stress<S: Space>(w: &World<S>, vessel: &Vessel<S>) -> f64 {
+    let faces = vessel.faces.iter().zip(w.walls());
+    faces
+        .map(|(f, wall)| wall.normal_stress(f.area))
+        .sum::<f64>()
+        / vessel.faces.len() as f64
+}
+
+/// P&C 2004's isotropic stress installation: the vessel stays put and all radii are scaled together until the
+/// mean stress on its faces is the target within 5%. A wall servo would do the same job by moving the faces,
+/// but its overshoot loosens the packing and changes the porosity the user asked for.
+fn install_isotropic_stress<S: Space>(
+    world: &mut World<S>,
+    vessel: &Vessel<S>,
+    stress: f64,
+    modulus: f64,
+) -> Result<()> {
+    let start = world.steps();
+    while world.steps() - start < MAX_SETTLE_STEPS {
+        let now = mean_face_stress(world, vessel);
+        if (now / stress - 1.0).abs() < 0.05 && world.unbalanced_force_ratio() < EQUILIBRIUM {
+            break;
+        }
+        // A contact's stress is about E* times its overlap over the ball radius, so this growth closes half
+        // of the gap between the two stresses.
+        let factor = 1.0 + 0.5 * (stress - now) / modulus;
+        let ids = world.balls().id.clone();
+        for id in ids {
+            let i = world.balls().index_of(id)?;
+            let r = world.balls().radius[i];
+            world.set_radius(id, r * factor)?;
+        }
+        world.cycle(200)?;
+    }
+    Ok(())
+}
+
+/// Floaters (balls with fewer than three contacts) grow in small steps until they are held, as PFC's
+/// floater elimination does; growing keeps the porosity near its target where removing them would not. Those
+/// still loose after the last round are removed. Returns how many grew and how many went.
+fn eliminate_floaters<S: Space>(world: &mut World<S>) -> Result<(usize, usize)> {
+    let floaters = |w: &World<S>| -> Vec<u64> {
+        let counts = w.contacts_per_ball();
+        (0..counts.len())
+            .filter(|&i| counts[i] < FLOATER_CONTACTS)
+            .map(|i| w.balls().id[i])
+            .collect()
+    };
+    let mut grown = std::collections::BTreeSet::new();
+    for _ in 0..FLOATER_ROUNDS {
+        let loose = floaters(world);
+        if loose.is_empty() {
+            break;
+        }
+        for id in loose {
+            let i = world.balls().index_of(id)?;
+            let r = world.balls().radius[i];
+            world.set_radius(id, r * FLOATER_GROWTH)?;
+            grown.insert(id);
+        }
+        world.cycle(100)?;
+    }
+    let mut removed = 0;
+    loop {
+        let loose = floaters(world);
+        if loose.is_empty() {
+            return Ok((grown.len(), removed));
+        }
+        for id in loose {
+            world.remove_ball(id)?;
+            removed += 1;
+        }
+    }
+}
+
+/// Removes the vessel, restores friction, and lets the bonded sample relax.
+fn release<S: Space>(world: &mut World<S>, m: &Material) -> Result<()> {
+    while !world.walls().is_empty() {
+        world.remove_wall(world.walls().len() - 1)?;
+    }
+    let settings = Settings {
+        linear: m.linear,
+        local_damping: m.local_damping,
+        ..world.settings().clone()
+    };
+    world.set_settings(settings)?;
+    world.cycle(200)?;
+    Ok(())
+}

@@ -1,0 +1,311 @@
+//! Virtual laboratory tests on a bonded specimen from [`crate::genesis`]: what a rock engineer runs in the lab
+//! to get the macro properties a calibration matches. One file per test; this one holds what they share:
+//! platens, strain-controlled loading, the curve and its reading.
+
+pub mod brazilian;
+pub mod triaxial;
+pub mod uniaxial;
+
+use crate::contact::linear::LinearParams;
+use crate::contact::parallel_bond::BreakMode;
+use crate::error::{positive, Error, Result};
+use crate::genesis::SpecimenShape;
+use crate::space::{unit, Space, Vector};
+use crate::wall::{Wall, WallMotion};
+use crate::world::World;
+
+pub use brazilian::{brazilian, BrazilianResult};
+pub use triaxial::{triaxial, TriaxialResult};
+pub use uniaxial::{uniaxial, UniaxialResult};
+
+/// How a specimen is loaded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadingOptions {
+    /// Axial strain rate of the platens [1/s]; slow enough to be quasi-static (checked by halving it).
+    pub strain_rate: f64,
+    /// The test stops here if the stress has not fallen to `stop_fraction` of the peak before.
+    pub max_strain: f64,
+    /// The test stops once the stress has fallen to this fraction of the peak (physics.md: 0.7).
+    pub stop_fraction: f64,
+    /// Steps between two points of the recorded curve.
+    pub record_every: u64,
+}
+
+impl Default for LoadingOptions {
+    fn default() -> Self {
+        LoadingOptions {
+            strain_rate: 0.2,
+            max_strain: 0.05,
+            stop_fraction: 0.7,
+            record_every: 50,
+        }
+    }
+}
+
+impl LoadingOptions {
+    pub fn validate(&self) -> Result<()> {
+        positive("loading.strain_rate", self.strain_rate)?;
+        positive("loading.max_strain", self.max_strain)?;
+        positive("loading.record_every", self.record_every as f64)?;
+        if !(0.0..1.0).contains(&self.stop_fraction) {
+            return Err(Error::invalid(
+                "loading.stop_fraction",
+                "must lie in [0, 1)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A test's progress, for a host's progress line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    pub test: &'static str,
+    pub step: u64,
+    pub strain: f64,
+    pub stress: f64,
+    pub peak: f64,
+}
+
+/// One recorded point: axial strain (compression positive), the platens' mean force, lateral strain
+/// (compression positive, so a bulging specimen has a negative one).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CurvePoint {
+    pub step: u64,
+    pub axial_strain: f64,
+    pub force: f64,
+    pub lateral_strain: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BreakCounts {
+    pub tension: usize,
+    pub shear: usize,
+}
+
+pub(crate) fn count_breaks<S: Space>(world: &World<S>, from: usize) -> BreakCounts {
+    let breaks = &world.breaks()[from.min(world.breaks().len())..];
+    BreakCounts {
+        tension: breaks
+            .iter()
+            .filter(|b| b.mode == BreakMode::Tension)
+            .count(),
+        shear: breaks.iter().filter(|b| b.mode == BreakMode::Shear).count(),
+    }
+}
+
+fn axial<S: Space>() -> S::V {
+    unit(S::DIM - 1)
+}
+
+/// A wall with inward normal `normal` whose plane touches the outermost ball on that side.
+pub(crate) fn touching_wall<S: Space>(
+    world: &World<S>,
+    normal: S::V,
+    contact: LinearParams,
+) -> Result<Wall<S>> {
+    let b = world.balls();
+    if b.is_empty() {
+        return Err(Error::invalid("specimen", "has no balls"));
+    }
+    let reach = (0..b.len())
+        .map(|i| b.position[i].dot(normal) - b.radius[i])
+        .fold(f64::INFINITY, f64::min);
+    Wall::new(normal * reach, normal, contact)
+}
+
+/// The balls' linear contact without friction: lubricated platens and confining walls.
+pub(crate) fn frictionless<S: Space>(world: &World<S>) -> LinearParams {
+    LinearParams {
+        friction: 0.0,
+        ..world.settings().linear
+    }
+}
+
+/// Loading platens at the two axial ends, frictionless as lubricated platens are meant to be.
+pub(crate) struct Platens {
+    pub bottom: usize,
+    pub top: usize,
+    /// Initial separation.
+    pub height: f64,
+}
+
+impl Platens {
+    pub fn add<S: Space>(world: &mut World<S>) -> Result<Self> {
+        let contact = frictionless(world);
+        let bottom = world.add_wall(touching_wall(world, axial::<S>(), contact)?);
+        let top = world.add_wall(touching_wall(world, -axial::<S>(), contact)?);
+        let p = Platens {
+            bottom,
+            top,
+            height: 0.0,
+        };
+        Ok(Platens {
+            height: p.separation(world),
+            ..p
+        })
+    }
+
+    pub fn separation<S: Space>(&self, world: &World<S>) -> f64 {
+        let w = world.walls();
+        (w[self.top].point - w[self.bottom].point).dot(axial::<S>())
+    }
+
+    /// Mean compressive force of the two platens.
+    pub fn force<S: Space>(&self, world: &World<S>) -> f64 {
+        let w = world.walls();
+        0.5 * (w[self.top].normal_stress(1.0) + w[self.bottom].normal_stress(1.0))
+    }
+
+    /// Both platens close at `strain_rate` of the current separation.
+    pub fn drive<S: Space>(&self, world: &mut World<S>, strain_rate: f64) -> Result<()> {
+        let speed = 0.5 * strain_rate * self.height;
+        for (k, sign) in [(self.bottom, 1.0), (self.top, -1.0)] {
+            let w = world.wall_mut(k)?;
+            w.motion = WallMotion::Prescribed;
+            w.velocity = axial::<S>() * (sign * speed);
+        }
+        Ok(())
+    }
+}
+
+/// The cross-section a platen loads, as a lab would compute it from the nominal size (2D: per unit thickness).
+pub fn cross_section(shape: SpecimenShape, dim: usize) -> f64 {
+    match shape {
+        SpecimenShape::Cylinder { diameter, .. } => {
+            std::f64::consts::PI * diameter * diameter / 4.0
+        }
+        SpecimenShape::Prism { width, depth, .. } => width * if dim == 3 { depth } else { 1.0 },
+        SpecimenShape::Disc {
+            diameter,
+            thickness,
+        } => diameter * if dim == 3 { thickness } else { 1.0 },
+    }
+}
+
+/// Lateral strain from the outer balls of the specimen's middle half: the mean relative change of their
+/// distance from the axis, compression positive.
+pub(crate) struct LateralGauge {
+    balls: Vec<(usize, f64)>,
+}
+
+impl LateralGauge {
+    pub fn new<S: Space>(world: &World<S>) -> Self {
+        let b = world.balls();
+        let e = axial::<S>();
+        let radial = |x: S::V| (x - e * x.dot(e)).norm();
+        let extent = b.position.iter().map(|&x| radial(x)).fold(0.0, f64::max);
+        let (lo, hi) = b
+            .position
+            .iter()
+            .map(|x| x.dot(e))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), z| {
+                (l.min(z), h.max(z))
+            });
+        let (mid, quarter) = (0.5 * (lo + hi), 0.25 * (hi - lo));
+        let balls = (0..b.len())
+            .filter(|&i| {
+                radial(b.position[i]) > 0.8 * extent && (b.position[i].dot(e) - mid).abs() < quarter
+            })
+            .map(|i| (i, radial(b.position[i])))
+            .collect();
+        LateralGauge { balls }
+    }
+
+    pub fn strain<S: Space>(&self, world: &World<S>) -> f64 {
+        if self.balls.is_empty() {
+            return 0.0;
+        }
+        let e = axial::<S>();
+        let x = &world.balls().position;
+        let sum: f64 = self
+            .balls
+            .iter()
+            .map(|&(i, r0)| ((x[i] - e * x[i].dot(e)).norm() - r0) / r0)
+            .sum();
+        -sum / self.balls.len() as f64
+    }
+}
+
+/// Strain-controlled compression between the platens until the force has fallen to `stop_fraction` of its
+/// peak or the strain limit is reached. `between` runs after every recorded point (servo upkeep in the
+/// triaxial test); `stress_of` turns a force into the stress reported as progress.
+pub(crate) fn compress<S: Space>(
+    world: &mut World<S>,
+    platens: &Platens,
+    options: &LoadingOptions,
+    test: &'static str,
+    stress_of: f64,
+    mut between: impl FnMut(&mut World<S>, f64) -> Result<()>,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Vec<CurvePoint>> {
+    options.validate()?;
+    let gauge = LateralGauge::new(world);
+    platens.drive(world, options.strain_rate)?;
+    let start = world.steps();
+    let mut curve = vec![CurvePoint::default()];
+    let mut peak = 0.0f64;
+    loop {
+        world.cycle(options.record_every)?;
+        let strain = (platens.height - platens.separation(world)) / platens.height;
+        let force = platens.force(world);
+        peak = peak.max(force);
+        curve.push(CurvePoint {
+            step: world.steps() - start,
+            axial_strain: strain,
+            force,
+            lateral_strain: gauge.strain(world),
+        });
+        between(world, strain)?;
+        progress(Progress {
+            test,
+            step: world.steps() - start,
+            strain,
+            stress: force / stress_of,
+            peak: peak / stress_of,
+        });
+        let fallen = peak > 0.0 && force < options.stop_fraction * peak && curve.len() > 3;
+        if fallen || strain > options.max_strain {
+            return Ok(curve);
+        }
+    }
+}
+
+/// The first point of the rising branch where the force reaches `fraction` of the peak, interpolated linearly:
+/// `(axial strain, force, lateral strain)`.
+pub(crate) fn at_fraction_of_peak(curve: &[CurvePoint], fraction: f64) -> Option<(f64, f64, f64)> {
+    let peak = curve.iter().map(|p| p.force).fold(0.0, f64::max);
+    let target = fraction * peak;
+    let k = curve.iter().position(|p| p.force >= target)?;
+    if k == 0 {
+        return Some((
+            curve[0].axial_strain,
+            curve[0].force,
+            curve[0].lateral_strain,
+        ));
+    }
+    let (a, b) = (curve[k - 1], curve[k]);
+    let t = (target - a.force) / (b.force - a.force);
+    let lerp = |x: f64, y: f64| x + t * (y - x);
+    Some((
+        lerp(a.axial_strain, b.axial_strain),
+        target,
+        lerp(a.lateral_strain, b.lateral_strain),
+    ))
+}
+
+/// Inward normals of a specimen's lateral faces, for confining walls: the vessel's facets for a cylinder, the
+/// side faces for a prism or rectangle.
+pub(crate) fn lateral_normals<S: Space>(shape: SpecimenShape) -> Vec<S::V> {
+    match shape {
+        SpecimenShape::Cylinder { .. } => (0..crate::genesis::FACETS)
+            .map(|k| {
+                let t = std::f64::consts::TAU * (k as f64 + 0.5) / crate::genesis::FACETS as f64;
+                -(unit::<S::V>(0) * t.cos() + unit::<S::V>(1) * t.sin())
+            })
+            .collect(),
+        _ => (0..S::DIM - 1)
+            .flat_map(|k| [unit::<S::V>(k), -unit::<S::V>(k)])
+            .collect(),
+    }
+}

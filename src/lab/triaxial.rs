@@ -1,0 +1,182 @@
+//! Triaxial (3D) or biaxial (2D) compression: lateral walls servo-held at the confining stress, platens at a
+//! constant strain rate. The peaks at three or more confining stresses give the Mohr-Coulomb friction angle
+//! and cohesion by least squares.
+
+use std::time::Instant;
+
+use super::{
+    compress, count_breaks, cross_section, frictionless, lateral_normals, touching_wall,
+    BreakCounts, CurvePoint, LoadingOptions, Platens, Progress,
+};
+use crate::error::{non_negative, Error, Result};
+use crate::fit::mohr_coulomb_from_peaks;
+use crate::genesis::{Specimen, SpecimenShape, FACETS};
+use crate::space::{Space, Vector};
+use crate::wall::WallMotion;
+use crate::world::World;
+
+/// Hydrostatic loading is held when every wall is within this fraction of the confining stress.
+const HYDROSTATIC_TOLERANCE: f64 = 0.02;
+const MAX_HYDROSTATIC_STEPS: u64 = 40_000;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct TriaxialRun {
+    pub confining: f64,
+    /// Peak axial stress sigma_1.
+    pub peak: f64,
+    pub curve: Vec<CurvePoint>,
+    pub breaks: BreakCounts,
+    pub steps: u64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct TriaxialResult {
+    pub runs: Vec<TriaxialRun>,
+    pub friction_angle: f64,
+    pub cohesion: f64,
+    /// Coefficient of determination of the fit of sigma_1 against sigma_3.
+    pub r2: f64,
+    pub area: f64,
+    pub balls: usize,
+    pub bonds: usize,
+    pub steps: u64,
+    pub wall_s: f64,
+}
+
+/// One confining wall and the width of the face it loads (its area is the width times the current height).
+struct Confinement {
+    wall: usize,
+    width: f64,
+}
+
+pub fn triaxial<S: Space>(
+    specimen: &Specimen<S>,
+    confining: &[f64],
+    options: &LoadingOptions,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<TriaxialResult> {
+    let clock = Instant::now();
+    if confining.len() < 2 {
+        return Err(Error::invalid(
+            "confining",
+            "the Mohr-Coulomb fit needs at least two confining stresses",
+        ));
+    }
+    let runs = confining
+        .iter()
+        .map(|&s3| run(specimen, non_negative("confining", s3)?, options, progress))
+        .collect::<Result<Vec<_>>>()?;
+    let peaks: Vec<f64> = runs.iter().map(|r| r.peak).collect();
+    let fit = mohr_coulomb_from_peaks(confining, &peaks)?;
+    Ok(TriaxialResult {
+        friction_angle: fit.friction_angle,
+        cohesion: fit.cohesion,
+        r2: fit.r2,
+        area: cross_section(specimen.shape, S::DIM),
+        balls: specimen.world.balls().len(),
+        bonds: specimen.world.bond_count(),
+        steps: runs.iter().map(|r| r.steps).sum(),
+        runs,
+        wall_s: clock.elapsed().as_secs_f64(),
+    })
+}
+
+fn run<S: Space>(
+    specimen: &Specimen<S>,
+    confining: f64,
+    options: &LoadingOptions,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<TriaxialRun> {
+    let mut world = specimen.world.clone();
+    let contact = frictionless(&world);
+    let area = cross_section(specimen.shape, S::DIM);
+    let platens = Platens::add(&mut world)?;
+    let speed = 5.0 * options.strain_rate * platens.height;
+    let mut walls = vec![];
+    for n in lateral_normals::<S>(specimen.shape) {
+        let wall = touching_wall(&world, n, contact)?;
+        let width = face_width::<S>(specimen.shape, wall.point.norm());
+        walls.push(Confinement {
+            wall: world.add_wall(wall),
+            width,
+        });
+    }
+    let start = world.steps();
+    let breaks_before = world.breaks().len();
+    hydrostatic(&mut world, &platens, &walls, confining, area, speed)?;
+    let keep_confined = |w: &mut World<S>, _strain: f64| -> Result<()> {
+        let height = platens.separation(w);
+        for c in &walls {
+            w.wall_mut(c.wall)?
+                .set_servo(confining, c.width * height, speed)?;
+        }
+        Ok(())
+    };
+    let curve = compress(
+        &mut world,
+        &platens,
+        options,
+        "triaxial",
+        area,
+        keep_confined,
+        progress,
+    )?;
+    let peak = curve.iter().map(|p| p.force).fold(0.0, f64::max) / area;
+    Ok(TriaxialRun {
+        confining,
+        peak,
+        curve,
+        breaks: count_breaks(&world, breaks_before),
+        steps: world.steps() - start,
+    })
+}
+
+/// Width of a lateral face: a facet of the polygon that stands in for the cylinder, at distance `distance` from
+/// the axis; the depth of a prism; unit thickness in 2D.
+fn face_width<S: Space>(shape: SpecimenShape, distance: f64) -> f64 {
+    match shape {
+        SpecimenShape::Cylinder { .. } => {
+            2.0 * distance * (std::f64::consts::PI / FACETS as f64).tan()
+        }
+        SpecimenShape::Prism { width, depth, .. } if S::DIM == 3 => 0.5 * (width + depth),
+        _ => 1.0,
+    }
+}
+
+/// Servo platens and lateral walls to the confining stress until all hold it.
+fn hydrostatic<S: Space>(
+    world: &mut World<S>,
+    platens: &Platens,
+    walls: &[Confinement],
+    confining: f64,
+    area: f64,
+    speed: f64,
+) -> Result<()> {
+    if confining == 0.0 {
+        return Ok(());
+    }
+    for k in [platens.bottom, platens.top] {
+        world.wall_mut(k)?.set_servo(confining, area, speed)?;
+    }
+    let start = world.steps();
+    while world.steps() - start < MAX_HYDROSTATIC_STEPS {
+        let height = platens.separation(world);
+        for c in walls {
+            world
+                .wall_mut(c.wall)?
+                .set_servo(confining, c.width * height, speed)?;
+        }
+        world.cycle(100)?;
+        let held = |k: usize, a: f64| {
+            (world.walls()[k].normal_stress(a) / confining - 1.0).abs() < HYDROSTATIC_TOLERANCE
+        };
+        let platens_held = held(platens.bottom, area) && held(platens.top, area);
+        if platens_held && walls.iter().all(|c| held(c.wall, c.width * height)) {
+            break;
+        }
+    }
+    for k in [platens.bottom, platens.top] {
+        world.wall_mut(k)?.motion = WallMotion::Prescribed;
+    }
+    Ok(())
+}
