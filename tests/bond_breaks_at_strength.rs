@@ -1,6 +1,7 @@
 //! A parallel bond (P&C 2004) between a fixed ball and a free one breaks where its strength says:
 //! - pulled apart along the normal, in tension when `F / Abar = sigmabar_c`;
 //! - pre-compressed by `sigma` and pushed sideways, in shear when `F_t / Abar = c + sigma tan(phibar)`,
+//!
 //! with `Rbar = lambda min(R1, R2)`, `Abar = pi Rbar^2` (3D) or `2 Rbar` (2D, unit thickness).
 //! The load is ramped slowly under local damping 0.7, so the bond carries the applied force (quasi-static).
 

@@ -30,10 +30,11 @@ fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
     let mut w = World::new(settings).unwrap();
     w.set_threads(threads).unwrap();
     let spacing = 2.02 * R;
-    for k in 0..d {
+    // A floor and side walls; the top is open.
+    for (k, &count) in per_axis.iter().enumerate() {
         w.add_wall(Wall::new(S::V::zero(), unit::<S>(k), contact).unwrap());
         if k != d - 1 {
-            let side = per_axis[k] as f64 * spacing;
+            let side = count as f64 * spacing;
             w.add_wall(Wall::new(unit::<S>(k) * side, -unit::<S>(k), contact).unwrap());
         }
     }
