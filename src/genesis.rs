@@ -23,7 +23,7 @@ pub(crate) const FACETS: usize = 32;
 const START_SIZE: f64 = 0.5;
 const EXPANSION_STAGES: usize = 10;
 const STEPS_PER_STAGE: u64 = 100;
-/// Static equilibrium for genesis purposes: mean unbalanced force below this fraction of the mean contact force.
+/// Static equilibrium for settling: mean unbalanced force below this fraction of the mean contact force.
 const EQUILIBRIUM: f64 = 1e-2;
 const MAX_SETTLE_STEPS: u64 = 40_000;
 /// Fewer contacts than this make a ball a floater (P&C 2004: three).
@@ -517,7 +517,7 @@ fn install_isotropic_stress<S: Space>(
     let start = world.steps();
     while world.steps() - start < MAX_SETTLE_STEPS {
         let now = mean_face_stress(world, vessel);
-        if (now / stress - 1.0).abs() < 0.05 && world.unbalanced_force_ratio() < EQUILIBRIUM {
+        if (now / stress - 1.0).abs() < 0.05 {
             break;
         }
         // A contact's stress is about E* times its overlap over the ball radius, so this growth closes half
