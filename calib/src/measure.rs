@@ -1,0 +1,422 @@
+//! One virtual lab test from a micro-parameter file to its macro properties: read the file, build the specimen
+//! (genesis), run the test, and gather what a report needs. Quantities keep SI units and are named after what
+//! they are, because the output is what a calibration (and its user) compares with a paper's table.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use rockdem::genesis::{
+    generate, GenesisOptions, GenesisReport, Material, Specimen, SpecimenShape,
+};
+use rockdem::lab::{brazilian, triaxial, uniaxial, CurvePoint, LoadingOptions};
+use rockdem::micro::MicroParams;
+use rockdem::units::{parse_quantity, Dimension};
+use rockdem::{Space, D2, D3};
+use serde::Serialize;
+
+use crate::progress::{describe, ProgressLine};
+use crate::report::nominal_mpa;
+use crate::Failure;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Test {
+    /// Uniaxial compression: Young's modulus, Poisson's ratio, UCS.
+    Ucs,
+    /// Triaxial (biaxial in 2D) compression at several confining stresses: friction angle, cohesion.
+    Triaxial,
+    /// Brazilian disc: tensile strength.
+    Brazilian,
+}
+
+impl Test {
+    pub fn name(self) -> &'static str {
+        match self {
+            Test::Ucs => "ucs",
+            Test::Triaxial => "triaxial",
+            Test::Brazilian => "brazilian",
+        }
+    }
+}
+
+/// The confining stresses of Mehranpour & Kulatilake's triaxial tests, used when none are given.
+pub const DEFAULT_CONFINING: [f64; 3] = [0.5e6, 1e6, 2e6];
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Request {
+    pub test: Test,
+    pub micro: PathBuf,
+    pub dim: usize,
+    /// Used by the triaxial test only.
+    pub confining: Vec<f64>,
+    pub loading: LoadingOptions,
+    pub threads: usize,
+    /// Run the UCS test again at half the strain rate, to show the loading is quasi-static.
+    pub rate_check: bool,
+}
+
+fn input(e: impl ToString) -> Failure {
+    Failure::Input(e.to_string())
+}
+
+fn run_failure(e: rockdem::Error) -> Failure {
+    Failure::Run(e.to_string())
+}
+
+/// A comma list of confining stresses as a paper writes them ("0.5 MPa, 1 MPa, 2 MPa" or SI numbers). The
+/// Mohr-Coulomb fit needs two different ones; checking that here saves the user a run of minutes.
+pub fn parse_confining(text: &str) -> Result<Vec<f64>, Failure> {
+    let stresses = text
+        .split(',')
+        .map(|item| {
+            let s3 = parse_quantity("confining", item, Dimension::Pressure).map_err(input)?;
+            rockdem::error::non_negative("confining", s3).map_err(input)
+        })
+        .collect::<Result<Vec<f64>, Failure>>()?;
+    let first = stresses[0];
+    if stresses.iter().all(|&s3| s3 == first) {
+        return Err(Failure::Input(
+            "confining: the Mohr-Coulomb fit needs at least two different confining stresses"
+                .into(),
+        ));
+    }
+    Ok(stresses)
+}
+
+pub fn parse_strain_rate(text: &str) -> Result<f64, Failure> {
+    let rate = parse_quantity("strain-rate", text, Dimension::StrainRate).map_err(input)?;
+    rockdem::error::positive("strain-rate", rate).map_err(input)
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Output {
+    pub test: &'static str,
+    pub dim: usize,
+    #[serde(flatten)]
+    pub result: TestOutput,
+    pub strain_rate_per_s: f64,
+    /// The specimen as the test received it.
+    pub balls: usize,
+    pub contacts: usize,
+    pub bonds: usize,
+    /// Genesis and test together.
+    pub steps: u64,
+    pub wall_s: f64,
+    pub genesis: GenesisOutput,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum TestOutput {
+    Ucs(UcsOutput),
+    Triaxial(TriaxialOutput),
+    Brazilian(BrazilianOutput),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UcsOutput {
+    pub young_modulus_pa: f64,
+    pub poisson_ratio: f64,
+    pub ucs_pa: f64,
+    pub peak_strain: f64,
+    pub breaks_tension: usize,
+    pub breaks_shear: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ucs_half_rate_pa: Option<f64>,
+    /// (UCS at half rate - UCS) / UCS: near zero when the loading is quasi-static.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ucs_rate_change: Option<f64>,
+    /// Nominal cross-section that turns platen force into stress.
+    #[serde(skip)]
+    pub area: f64,
+    #[serde(skip)]
+    pub curve: Vec<CurvePoint>,
+    #[serde(skip)]
+    pub half_rate_curve: Option<Vec<CurvePoint>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TriaxialOutput {
+    pub friction_angle_deg: f64,
+    pub cohesion_pa: f64,
+    pub fit_r2: f64,
+    pub runs: Vec<RunOutput>,
+    #[serde(skip)]
+    pub area: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunOutput {
+    pub confining_pa: f64,
+    pub peak_pa: f64,
+    pub breaks_tension: usize,
+    pub breaks_shear: usize,
+    pub steps: u64,
+    #[serde(skip)]
+    pub curve: Vec<CurvePoint>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BrazilianOutput {
+    pub tensile_strength_pa: f64,
+    pub peak_force_n: f64,
+    pub breaks_tension: usize,
+    pub breaks_shear: usize,
+    /// Platen force against diametral strain.
+    #[serde(skip)]
+    pub curve: Vec<CurvePoint>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GenesisOutput {
+    pub porosity: f64,
+    pub coordination: f64,
+    pub floaters_grown: usize,
+    pub floaters_removed: usize,
+    pub isotropic_stress_pa: f64,
+    pub steps: u64,
+    pub wall_s: f64,
+}
+
+impl From<&GenesisReport> for GenesisOutput {
+    fn from(r: &GenesisReport) -> Self {
+        GenesisOutput {
+            porosity: r.porosity,
+            coordination: r.coordination,
+            floaters_grown: r.floaters_grown,
+            floaters_removed: r.floaters_removed,
+            isotropic_stress_pa: r.isotropic_stress,
+            steps: r.steps,
+            wall_s: r.wall_s,
+        }
+    }
+}
+
+/// Runs the requested test; the output carries the recorded curves for the files, outside its JSON.
+pub fn measure(req: &Request, progress: &mut ProgressLine) -> Result<Output, Failure> {
+    let clock = Instant::now();
+    let micro = MicroParams::from_path(&req.micro).map_err(input)?;
+    let shape = SpecimenShape::from_micro(&micro, req.dim).map_err(input)?;
+    let shape = match req.test {
+        Test::Brazilian => shape.brazilian_disc(),
+        _ => shape,
+    };
+    let material = Material::from_micro(&micro);
+    // from_micro has refused any dimension but 2 and 3.
+    let mut output = if req.dim == 2 {
+        run::<D2>(req, &material, shape, progress)?
+    } else {
+        run::<D3>(req, &material, shape, progress)?
+    };
+    output.wall_s = clock.elapsed().as_secs_f64();
+    Ok(output)
+}
+
+/// What a test hands back: its part of the output and the steps it took.
+type TestRun = (TestOutput, u64);
+
+fn run<S: Space>(
+    req: &Request,
+    material: &Material,
+    shape: SpecimenShape,
+    progress: &mut ProgressLine,
+) -> Result<Output, Failure> {
+    progress.note(&format!(
+        "genesis: {}D {}",
+        S::DIM,
+        describe_shape(shape, S::DIM)
+    ));
+    let options = GenesisOptions {
+        threads: req.threads,
+        ..GenesisOptions::default()
+    };
+    let specimen = generate::<S>(material, shape, &options).map_err(run_failure)?;
+    let report = &specimen.report;
+    progress.note(&format!(
+        "genesis: done in {:.1} s, {} steps: {} balls, {} bonds, porosity {:.3}",
+        report.wall_s, report.steps, report.balls, report.bonds, report.porosity
+    ));
+    let (result, test_steps) = match req.test {
+        Test::Ucs => ucs(&specimen, req, progress)?,
+        Test::Triaxial => triaxial_runs(&specimen, req, progress)?,
+        Test::Brazilian => brazilian_run(&specimen, req, progress)?,
+    };
+    Ok(Output {
+        test: req.test.name(),
+        dim: S::DIM,
+        result,
+        strain_rate_per_s: req.loading.strain_rate,
+        balls: specimen.world.balls().len(),
+        contacts: specimen.world.contact_count(),
+        bonds: specimen.world.bond_count(),
+        steps: report.steps + test_steps,
+        wall_s: 0.0,
+        genesis: GenesisOutput::from(report),
+    })
+}
+
+fn describe_shape(shape: SpecimenShape, dim: usize) -> String {
+    let mm = |m: f64| format!("{} mm", 1e3 * m);
+    match shape {
+        // 2D has no depth: the kernel's unit thickness is not a size the user gave.
+        SpecimenShape::Prism { width, height, .. } if dim == 2 => {
+            format!("rectangle {} x {}", mm(width), mm(height))
+        }
+        SpecimenShape::Disc { diameter, .. } if dim == 2 => format!("disc {}", mm(diameter)),
+        SpecimenShape::Cylinder { diameter, height } => {
+            format!("cylinder {} x {}", mm(diameter), mm(height))
+        }
+        SpecimenShape::Prism {
+            width,
+            depth,
+            height,
+        } => format!("prism {} x {} x {}", mm(width), mm(depth), mm(height)),
+        SpecimenShape::Disc {
+            diameter,
+            thickness,
+        } => format!("disc {} x {}", mm(diameter), mm(thickness)),
+    }
+}
+
+fn ucs<S: Space>(
+    specimen: &Specimen<S>,
+    req: &Request,
+    progress: &mut ProgressLine,
+) -> Result<TestRun, Failure> {
+    let full = uniaxial(specimen, &req.loading, &mut |p| {
+        progress.update(describe("ucs", &p))
+    })
+    .map_err(run_failure)?;
+    progress.finish();
+    let half = if req.rate_check {
+        let loading = LoadingOptions {
+            strain_rate: 0.5 * req.loading.strain_rate,
+            ..req.loading
+        };
+        let half = uniaxial(specimen, &loading, &mut |p| {
+            progress.update(describe("ucs at half rate", &p))
+        })
+        .map_err(run_failure)?;
+        progress.finish();
+        Some(half)
+    } else {
+        None
+    };
+    let steps = full.steps + half.as_ref().map_or(0, |h| h.steps);
+    let output = UcsOutput {
+        young_modulus_pa: full.young_modulus,
+        poisson_ratio: full.poisson_ratio,
+        ucs_pa: full.ucs,
+        peak_strain: full.peak_strain,
+        breaks_tension: full.breaks.tension,
+        breaks_shear: full.breaks.shear,
+        ucs_half_rate_pa: half.as_ref().map(|h| h.ucs),
+        ucs_rate_change: half.as_ref().map(|h| (h.ucs - full.ucs) / full.ucs),
+        area: full.area,
+        curve: full.curve,
+        half_rate_curve: half.map(|h| h.curve),
+    };
+    Ok((TestOutput::Ucs(output), steps))
+}
+
+fn triaxial_runs<S: Space>(
+    specimen: &Specimen<S>,
+    req: &Request,
+    progress: &mut ProgressLine,
+) -> Result<TestRun, Failure> {
+    // The kernel reports progress without saying which confining stress it is at; each run counts its steps
+    // from zero, so a step count that goes down means the next run has started.
+    let (mut run, mut last_step) = (0, 0);
+    let result = triaxial(specimen, &req.confining, &req.loading, &mut |p| {
+        if p.step < last_step {
+            progress.finish();
+            run += 1;
+        }
+        last_step = p.step;
+        let label = req
+            .confining
+            .get(run)
+            .map_or("triaxial".to_string(), |&s3| {
+                format!("triaxial {}", nominal_mpa(s3))
+            });
+        progress.update(describe(&label, &p));
+    })
+    .map_err(run_failure)?;
+    progress.finish();
+    let runs = result
+        .runs
+        .into_iter()
+        .map(|r| RunOutput {
+            confining_pa: r.confining,
+            peak_pa: r.peak,
+            breaks_tension: r.breaks.tension,
+            breaks_shear: r.breaks.shear,
+            steps: r.steps,
+            curve: r.curve,
+        })
+        .collect();
+    let output = TriaxialOutput {
+        friction_angle_deg: result.friction_angle.to_degrees(),
+        cohesion_pa: result.cohesion,
+        fit_r2: result.r2,
+        runs,
+        area: result.area,
+    };
+    Ok((TestOutput::Triaxial(output), result.steps))
+}
+
+fn brazilian_run<S: Space>(
+    specimen: &Specimen<S>,
+    req: &Request,
+    progress: &mut ProgressLine,
+) -> Result<TestRun, Failure> {
+    let result = brazilian(specimen, &req.loading, &mut |p| {
+        progress.update(describe("brazilian", &p))
+    })
+    .map_err(run_failure)?;
+    progress.finish();
+    let output = BrazilianOutput {
+        tensile_strength_pa: result.tensile_strength,
+        peak_force_n: result.peak_force,
+        breaks_tension: result.breaks.tension,
+        breaks_shear: result.breaks.shear,
+        curve: result.curve,
+    };
+    Ok((TestOutput::Brazilian(output), result.steps))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn confining_reads_units_and_si_numbers() {
+        assert_eq!(
+            parse_confining("0.5 MPa,1 MPa, 2 MPa").unwrap(),
+            vec![0.5e6, 1e6, 2e6]
+        );
+        assert_eq!(parse_confining("500000,1e6").unwrap(), vec![0.5e6, 1e6]);
+    }
+
+    #[test]
+    fn confining_refuses_what_the_fit_cannot_use() {
+        for bad in [
+            "1 MPa",
+            "1 MPa,1 MPa",
+            "1 mm,2 MPa",
+            "-1 MPa,1 MPa",
+            "1 MPa,,2 MPa",
+            "NaN,1",
+        ] {
+            let e = parse_confining(bad).unwrap_err();
+            assert!(matches!(e, Failure::Input(_)), "{bad}");
+            assert!(e.message().contains("confining"), "{bad}: {}", e.message());
+        }
+    }
+
+    #[test]
+    fn strain_rate_must_be_a_positive_rate() {
+        assert_eq!(parse_strain_rate("0.1 1/s").unwrap(), 0.1);
+        assert!(parse_strain_rate("0").is_err());
+        assert!(parse_strain_rate("0.1 mm").is_err());
+    }
+}

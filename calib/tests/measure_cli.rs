@@ -1,0 +1,237 @@
+//! `calibrate measure` as a user meets it: a bad micro file or option exits 2 naming the field, without a
+//! panic; a small 2D specimen runs in well under a second and its JSON, table and files hold what they should.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const TABLE2: &str = include_str!("../examples/table2.toml");
+
+/// A fresh directory per test, so tests running in parallel do not share files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("calibrate-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Table 2 with the line starting with `old` replaced by `new` (removed when `new` is empty).
+fn edited(text: &str, old: &str, new: &str) -> String {
+    assert!(
+        text.lines().any(|l| l.starts_with(old)),
+        "no line starts with {old}"
+    );
+    text.lines()
+        .filter_map(|l| match l.starts_with(old) {
+            true => (!new.is_empty()).then(|| new.to_string()),
+            false => Some(l.to_string()),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Table 2 on a 2D specimen small enough to run in a fraction of a second; 2D disks pack far denser than
+/// 3D spheres, so the 3D porosity of Table 2 would leave every disk loose.
+fn small_2d() -> String {
+    let text = edited(TABLE2, "porosity", "porosity = 0.16");
+    let text = edited(&text, "shape", "shape = \"rectangle\"");
+    let text = edited(&text, "diameter", "width = \"20 mm\"");
+    edited(&text, "height", "height = \"40 mm\"")
+}
+
+fn write_micro(dir: &Path, text: &str) -> PathBuf {
+    let path = dir.join("micro.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn calibrate(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_calibrate"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn measure(test: &str, micro: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["measure", test, "--micro", micro.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    calibrate(&args)
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Exit code 2 and a one-line `calibrate: error:` message that names `field`.
+fn assert_refused(out: &Output, field: &str) {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(err.contains("calibrate: error:"), "{err}");
+    assert!(err.contains(field), "{field} not named in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn a_bad_micro_file_is_refused_naming_the_field() {
+    let dir = scratch("bad-micro");
+    let cases = [
+        (edited(TABLE2, "E_c", ""), "micro.E_c"),
+        (
+            edited(TABLE2, "mu", "mu = 0.55\nyoungs_modulus = \"1 GPa\""),
+            "micro.youngs_modulus",
+        ),
+        (edited(TABLE2, "E_c", "E_c = \"1.2 mm\""), "micro.E_c"),
+        (edited(TABLE2, "E_c", "E_c = nan"), "micro.E_c"),
+        (
+            edited(TABLE2, "Ebar_c", "Ebar_c = \"NaN GPa\""),
+            "micro.Ebar_c",
+        ),
+    ];
+    for (text, field) in cases {
+        let micro = write_micro(&dir, &text);
+        assert_refused(&measure("ucs", &micro, &["--dim", "2"]), field);
+    }
+}
+
+#[test]
+fn a_missing_micro_file_is_refused_naming_it() {
+    let out = measure("ucs", Path::new("/nonexistent/micro.toml"), &[]);
+    assert_refused(&out, "/nonexistent/micro.toml");
+}
+
+#[test]
+fn bad_options_are_refused_naming_them() {
+    let dir = scratch("bad-options");
+    let micro = write_micro(&dir, &small_2d());
+    assert_refused(&measure("ucs", &micro, &["--dim", "4"]), "dim");
+    assert_refused(&measure("ucs", &micro, &["--dim", "two"]), "--dim");
+    let bad_confining = ["--confining", "0.5 MPa,1 mm"];
+    assert_refused(&measure("triaxial", &micro, &bad_confining), "confining");
+    let one_stress = ["--confining", "1 MPa"];
+    assert_refused(&measure("triaxial", &micro, &one_stress), "confining");
+    let stray = ["--confining", "1 MPa,2 MPa"];
+    assert_refused(&measure("ucs", &micro, &stray), "--confining");
+    assert_refused(
+        &measure("brazilian", &micro, &["--rate-check"]),
+        "--rate-check",
+    );
+    let bad_rate = ["--strain-rate", "0.1 mm"];
+    assert_refused(&measure("ucs", &micro, &bad_rate), "strain-rate");
+}
+
+fn json_of(out: &Output) -> Value {
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn positive(v: &Value, key: &str) -> f64 {
+    let x = v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no number {key} in {v}"));
+    assert!(x > 0.0, "{key} = {x}");
+    x
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn a_small_ucs_run_reports_the_macro_properties_and_writes_its_files() {
+    let dir = scratch("ucs");
+    let micro = write_micro(&dir, &small_2d());
+    let files = dir.join("out");
+    let args = [
+        "--dim",
+        "2",
+        "--json",
+        "--rate-check",
+        "--out",
+        files.to_str().unwrap(),
+    ];
+    let v = json_of(&measure("ucs", &micro, &args));
+    assert_eq!(
+        (v["test"].as_str(), v["dim"].as_u64()),
+        (Some("ucs"), Some(2))
+    );
+    positive(&v, "ucs_pa");
+    positive(&v, "young_modulus_pa");
+    positive(&v, "ucs_half_rate_pa");
+    assert!(v["ucs_rate_change"].is_f64());
+    for key in ["balls", "contacts", "bonds", "steps", "wall_s"] {
+        positive(&v, key);
+    }
+    positive(&v["genesis"], "porosity");
+    assert!(positive(&v, "steps") > positive(&v["genesis"], "steps"));
+
+    let csv = read(&files, "ucs_curve.csv");
+    assert!(csv.starts_with("step,axial_strain,axial_stress_pa,lateral_strain\n"));
+    assert!(csv.lines().count() > 10);
+    assert!(read(&files, "ucs_curve_half_rate.csv").lines().count() > 10);
+    let svg = read(&files, "ucs_curve.svg");
+    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+    let saved: Value = serde_json::from_str(&read(&files, "result.json")).unwrap();
+    assert_eq!(saved["ucs_pa"], v["ucs_pa"]);
+}
+
+#[test]
+fn without_json_the_table_gives_units() {
+    let dir = scratch("table");
+    let micro = write_micro(&dir, &small_2d());
+    let out = measure("ucs", &micro, &["--dim", "2"]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    for text in ["Young's modulus", "GPa", "UCS", "MPa", "genesis"] {
+        assert!(table.contains(text), "{text} missing from:\n{table}");
+    }
+    assert!(stderr(&out).contains("genesis: done"));
+}
+
+#[test]
+fn a_small_triaxial_run_fits_mohr_coulomb_and_writes_one_curve_per_confining_stress() {
+    let dir = scratch("triaxial");
+    let micro = write_micro(&dir, &small_2d());
+    let files = dir.join("out");
+    let args = [
+        "--dim",
+        "2",
+        "--json",
+        "--confining",
+        "0.5 MPa, 1 MPa, 2e6",
+        "--out",
+        files.to_str().unwrap(),
+    ];
+    let v = json_of(&measure("triaxial", &micro, &args));
+    assert!(v["friction_angle_deg"].is_f64() && v["cohesion_pa"].is_f64());
+    let runs = v["runs"].as_array().unwrap();
+    let confining: Vec<f64> = runs
+        .iter()
+        .map(|r| r["confining_pa"].as_f64().unwrap())
+        .collect();
+    assert_eq!(confining, [0.5e6, 1e6, 2e6]);
+    for r in runs {
+        positive(r, "peak_pa");
+        positive(r, "steps");
+    }
+    for name in ["0.5MPa", "1MPa", "2MPa"] {
+        assert!(read(&files, &format!("triaxial_curve_{name}.csv")).starts_with("step,"));
+    }
+    assert_eq!(read(&files, "triaxial_peaks.csv").lines().count(), 4);
+    assert!(read(&files, "triaxial_curves.svg").starts_with("<svg"));
+    assert!(read(&files, "triaxial_envelope.svg").contains("<circle"));
+}
+
+#[test]
+fn a_small_brazilian_run_reports_the_tensile_strength() {
+    let dir = scratch("brazilian");
+    let micro = write_micro(&dir, &small_2d());
+    let files = dir.join("out");
+    let args = ["--dim", "2", "--json", "--out", files.to_str().unwrap()];
+    let v = json_of(&measure("brazilian", &micro, &args));
+    positive(&v, "tensile_strength_pa");
+    positive(&v, "peak_force_n");
+    assert!(read(&files, "brazilian_curve.csv").starts_with("step,diametral_strain,force_n\n"));
+    assert!(read(&files, "brazilian_curve.svg").starts_with("<svg"));
+}
