@@ -2,6 +2,10 @@
 //! springs of summed stiffness `K` is stable for `dt < sqrt(m / K)` (half the exact limit `2 sqrt(m/K)` of a
 //! single spring, leaving room for contacts acting together); the rotational analogue uses `I` and the
 //! rotational stiffness.
+//!
+//! `K` sums the stiffness of every pair in the neighbour list, touching or only within the Verlet skin: a
+//! contact that closes during the next step is then already paid for, which the explicit scheme needs since
+//! the step is fixed before the contact exists. The estimate is conservative by the share of open pairs.
 
 use crate::ball::Fixity;
 

@@ -1,0 +1,228 @@
+//! Genesis and the virtual lab tests on small 2D specimens (seconds each): genesis reaches its porosity and
+//! leaves no floater, the macro response moves the way bonded-particle theory says with each micro parameter,
+//! the loading is quasi-static, and a seed fixes the result.
+
+use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
+use rockdem::lab::{brazilian, triaxial, uniaxial, LoadingOptions, UniaxialResult};
+use rockdem::micro::MicroParams;
+use rockdem::{Vector, D2};
+
+fn table2() -> MicroParams {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
+    MicroParams::from_path(&path).unwrap()
+}
+
+/// A 2D rectangle, `width` wide and twice as high, at a porosity this packing protocol can reach in 2D.
+fn specimen(m: &MicroParams, width: f64) -> Specimen<D2> {
+    let mut m = m.clone();
+    m.porosity = 0.18;
+    m.specimen.diameter = Some(width);
+    m.specimen.height = 2.0 * width;
+    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+    generate::<D2>(&Material::from_micro(&m), shape, &GenesisOptions::default()).unwrap()
+}
+
+fn ucs_of(m: &MicroParams) -> UniaxialResult {
+    uniaxial(&specimen(m, 0.04), &LoadingOptions::default(), &mut |_| {}).unwrap()
+}
+
+#[test]
+fn genesis_reaches_target_porosity_without_floaters() {
+    let s = specimen(&table2(), 0.05);
+    assert!(
+        (s.report.porosity - 0.18).abs() < 0.01,
+        "porosity {}",
+        s.report.porosity
+    );
+    let b = s.world.balls();
+    let counts = s.world.contacts_per_ball();
+    let rmax = b.max_radius();
+    let (lo, hi) = (0..b.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), i| {
+        (l.min(b.position[i].get(0)), h.max(b.position[i].get(0)))
+    });
+    let interior: Vec<usize> = (0..b.len())
+        .filter(|&i| {
+            let x = b.position[i];
+            x.get(0) > lo + 3.0 * rmax
+                && x.get(0) < hi - 3.0 * rmax
+                && x.get(1).abs() < 0.05 - 3.0 * rmax
+        })
+        .collect();
+    assert!(interior.len() > 50);
+    // Inside the specimen nothing held a ball but its neighbours, so three contacts each are left.
+    assert!(
+        interior.iter().all(|&i| counts[i] >= 3),
+        "an interior ball has fewer than 3 contacts"
+    );
+    assert!(counts.iter().all(|&c| c >= 1), "a ball is loose");
+    assert!(
+        s.report.coordination > 3.0,
+        "coordination {}",
+        s.report.coordination
+    );
+}
+
+#[test]
+fn same_seed_same_specimen_for_any_thread_count() {
+    let m = table2();
+    let mut shape_m = m.clone();
+    shape_m.porosity = 0.18;
+    shape_m.specimen.diameter = Some(0.03);
+    shape_m.specimen.height = 0.06;
+    let shape = SpecimenShape::from_micro(&shape_m, 2).unwrap();
+    let material = Material::from_micro(&shape_m);
+    let one = generate::<D2>(
+        &material,
+        shape,
+        &GenesisOptions {
+            threads: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let two = generate::<D2>(
+        &material,
+        shape,
+        &GenesisOptions {
+            threads: 2,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let bits = |s: &Specimen<D2>| -> Vec<u64> {
+        s.world
+            .balls()
+            .position
+            .iter()
+            .flat_map(|x| x.0.map(f64::to_bits))
+            .collect()
+    };
+    assert_eq!(bits(&one), bits(&two));
+    assert_eq!(one.report.bonds, two.report.bonds);
+}
+
+#[test]
+fn same_seed_same_ucs_other_seed_slightly_different() {
+    let m = table2();
+    let (a, b) = (ucs_of(&m), ucs_of(&m));
+    assert_eq!(a.ucs.to_bits(), b.ucs.to_bits());
+    assert_eq!(a.young_modulus.to_bits(), b.young_modulus.to_bits());
+    let other = ucs_of(&MicroParams { seed: 7, ..m });
+    assert_ne!(a.ucs, other.ucs);
+    assert!(
+        (other.ucs / a.ucs - 1.0).abs() < 0.3,
+        "UCS {} vs {}",
+        other.ucs,
+        a.ucs
+    );
+}
+
+#[test]
+fn young_modulus_grows_with_contact_modulus_and_falls_with_stiffness_ratio() {
+    let m = table2();
+    let base = ucs_of(&m);
+    let stiffer = ucs_of(&MicroParams {
+        e_c: 2.0 * m.e_c,
+        ebar_c: 2.0 * m.ebar_c,
+        ..m.clone()
+    });
+    let softer_shear = ucs_of(&MicroParams {
+        k_r: 2.0 * m.k_r,
+        kbar_r: 2.0 * m.kbar_r,
+        ..m.clone()
+    });
+    // A bonded assembly's modulus scales with its contact moduli (P&C 2004, section 3.3).
+    assert!(
+        stiffer.young_modulus > 1.6 * base.young_modulus,
+        "{} vs {}",
+        stiffer.young_modulus,
+        base.young_modulus
+    );
+    assert!(
+        softer_shear.young_modulus < base.young_modulus,
+        "{} vs {}",
+        softer_shear.young_modulus,
+        base.young_modulus
+    );
+    assert!(
+        softer_shear.poisson_ratio > base.poisson_ratio,
+        "{} vs {}",
+        softer_shear.poisson_ratio,
+        base.poisson_ratio
+    );
+}
+
+#[test]
+fn ucs_grows_with_bond_strength() {
+    let m = table2();
+    let base = ucs_of(&m);
+    let strong = ucs_of(&MicroParams {
+        bond_tensile_mean: 2.0 * m.bond_tensile_mean,
+        bond_tensile_std: 2.0 * m.bond_tensile_std,
+        bond_cohesion_mean: 2.0 * m.bond_cohesion_mean,
+        bond_cohesion_std: 2.0 * m.bond_cohesion_std,
+        ..m
+    });
+    assert!(
+        strong.ucs > 1.5 * base.ucs,
+        "{} vs {}",
+        strong.ucs,
+        base.ucs
+    );
+}
+
+#[test]
+fn halving_the_strain_rate_changes_ucs_by_less_than_two_percent() {
+    let s = specimen(&table2(), 0.04);
+    let fast = LoadingOptions::default();
+    let slow = LoadingOptions {
+        strain_rate: 0.5 * fast.strain_rate,
+        ..fast
+    };
+    let a = uniaxial(&s, &fast, &mut |_| {}).unwrap();
+    let b = uniaxial(&s, &slow, &mut |_| {}).unwrap();
+    assert!(
+        (a.ucs / b.ucs - 1.0).abs() < 0.02,
+        "UCS {} at rate {}, {} at half",
+        a.ucs,
+        fast.strain_rate,
+        b.ucs
+    );
+    assert!(b.steps > a.steps);
+}
+
+#[test]
+fn biaxial_peaks_rise_with_confinement_and_give_a_friction_angle() {
+    let s = specimen(&table2(), 0.04);
+    let r = triaxial(
+        &s,
+        &[0.5e6, 1e6, 2e6],
+        &LoadingOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let peaks: Vec<f64> = r.runs.iter().map(|x| x.peak).collect();
+    assert!(peaks.windows(2).all(|w| w[1] > w[0]), "peaks {peaks:?}");
+    let phi = r.friction_angle.to_degrees();
+    assert!(phi > 5.0 && phi < 60.0, "friction angle {phi}");
+    assert!(r.cohesion > 0.0);
+}
+
+#[test]
+fn brazilian_strength_is_positive_and_below_ucs() {
+    let s = specimen(&table2(), 0.04);
+    let u = uniaxial(&s, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    let mut m = table2();
+    m.porosity = 0.18;
+    m.specimen.diameter = Some(0.04);
+    let disc = SpecimenShape::from_micro(&m, 2).unwrap().brazilian_disc();
+    let d = generate::<D2>(&Material::from_micro(&m), disc, &GenesisOptions::default()).unwrap();
+    let b = brazilian(&d, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    assert!(
+        b.tensile_strength > 0.0 && b.tensile_strength < u.ucs,
+        "{} vs UCS {}",
+        b.tensile_strength,
+        u.ucs
+    );
+    assert!(b.breaks.tension > 0);
+}
