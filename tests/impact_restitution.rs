@@ -1,6 +1,9 @@
 //! Two-ball normal impact against the closed form of the damped linear oscillator.
 
-use rockdem::{BallSpec, LinearParams, Settings, Space, Vec2, Vec3, Vector, World, D2, D3};
+use rockdem::{BallSpec, LinearParams, Settings, Space, Vector, World, D2, D3};
+
+/// Approach speed of each ball [m/s].
+const V0: f64 = 0.5;
 
 struct Impact {
     duration: f64,
@@ -16,7 +19,7 @@ fn unit_x<S: Space>() -> S::V {
 
 /// Two equal balls approach at `v0` each; returns what the contact did.
 fn impact<S: Space>(zeta: f64) -> Impact {
-    let (r, rho, v0, modulus) = (0.01, 2650.0, 0.5, 1e8);
+    let (r, rho, v0, modulus) = (0.01, 2650.0, V0, 1e8);
     let mut linear = LinearParams::new(modulus, 1.0, 0.0);
     linear.normal_damping = zeta;
     let probe = linear.law::<S>(r, 2.0 * r, 1.0);
@@ -42,7 +45,8 @@ fn impact<S: Space>(zeta: f64) -> Impact {
         let overlap = 2.0 * r - (p[1] - p[0]).norm();
         peak = peak.max(overlap);
         if overlap > 0.0 && start.is_none() {
-            start = Some(interpolated_crossing(&w, r, v0));
+            // Free flight at v0 each until the surfaces meet: the exact moment of first touch.
+            start = Some(gap / v0);
         }
         if overlap <= 0.0 && start.is_some() {
             end = Some(w.time());
@@ -62,11 +66,6 @@ fn impact<S: Space>(zeta: f64) -> Impact {
         peak_overlap: peak,
         omega0,
     }
-}
-
-/// The time at which the approaching balls touched, from the free flight before contact.
-fn interpolated_crossing<S: Space>(_w: &World<S>, _r: f64, v0: f64) -> f64 {
-    1e-4 / v0
 }
 
 fn check<S: Space>() {
@@ -92,7 +91,8 @@ fn check<S: Space>() {
         "energy drift {}",
         undamped.energy_drift
     );
-    let peak = 0.5 / undamped.omega0 * 2.0;
+    // Relative approach speed 2 v0 on the effective mass: peak overlap 2 v0 / w0.
+    let peak = 2.0 * V0 / undamped.omega0;
     assert!(
         (undamped.peak_overlap / peak - 1.0).abs() < 0.01,
         "peak overlap {} vs {peak}",
@@ -109,6 +109,3 @@ fn impact_matches_damped_oscillator_in_2d() {
 fn impact_matches_damped_oscillator_in_3d() {
     check::<D3>();
 }
-
-#[allow(dead_code)]
-fn _types(_: Vec2, _: Vec3) {}
