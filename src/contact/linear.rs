@@ -43,12 +43,20 @@ impl LinearParams {
     pub fn law<S: Space>(&self, r: f64, length: f64, mass: f64) -> LinearLaw {
         let kn = self.modulus * S::contact_area(r) / length;
         let ks = kn / self.stiffness_ratio;
+        // Most rock tests run without dashpots; skip their square roots in the hot loop then.
+        let dashpot = |beta: f64, k: f64| {
+            if beta > 0.0 {
+                2.0 * beta * (mass * k).sqrt()
+            } else {
+                0.0
+            }
+        };
         LinearLaw {
             kn,
             ks,
             friction: self.friction,
-            cn: 2.0 * self.normal_damping * (mass * kn).sqrt(),
-            cs: 2.0 * self.shear_damping * (mass * ks).sqrt(),
+            cn: dashpot(self.normal_damping, kn),
+            cs: dashpot(self.shear_damping, ks),
         }
     }
 }
