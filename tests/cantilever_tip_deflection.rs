@@ -53,7 +53,14 @@ fn simulated<S: Space>() -> f64 {
     };
     w.set_bond_params(bond, 1).unwrap();
     let ids: Vec<u64> = (0..BALLS)
-        .map(|i| w.add_ball(BallSpec::new(axis::<S>(0) * (i as f64 * (2.0 * R + GAP)), R, 2650.0)).unwrap())
+        .map(|i| {
+            w.add_ball(BallSpec::new(
+                axis::<S>(0) * (i as f64 * (2.0 * R + GAP)),
+                R,
+                2650.0,
+            ))
+            .unwrap()
+        })
         .collect();
     assert_eq!(w.install_bonds(2.0 * GAP).unwrap(), BALLS - 1);
     w.set_fixity(ids[0], Fixity::ALL).unwrap();
@@ -69,14 +76,21 @@ fn simulated<S: Space>() -> f64 {
         }
         last = now;
     }
-    assert_eq!(w.contact_count(), 0, "the linear contacts must stay open so only the bonds bend");
+    assert_eq!(
+        w.contact_count(),
+        0,
+        "the linear contacts must stay open so only the bonds bend"
+    );
     deflection(&w)
 }
 
 fn check<S: Space>() {
     let expected = closed_form::<S>();
     let got = simulated::<S>();
-    assert!((got / expected - 1.0).abs() < 0.02, "tip deflection {got:e} m, closed form {expected:e} m");
+    assert!(
+        (got / expected - 1.0).abs() < 0.02,
+        "tip deflection {got:e} m, closed form {expected:e} m"
+    );
 }
 
 #[test]
