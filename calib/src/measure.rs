@@ -230,15 +230,23 @@ fn run<S: Space>(
         ..GenesisOptions::default()
     };
     let specimen = generate::<S>(material, shape, &options).map_err(run_failure)?;
-    let report = &specimen.report;
+    let (report, world) = (&specimen.report, &specimen.world);
     progress.note(&format!(
         "genesis: done in {:.1} s, {} steps: {} balls, {} bonds, porosity {:.3}",
-        report.wall_s, report.steps, report.balls, report.bonds, report.porosity
+        report.wall_s,
+        report.steps,
+        world.balls().len(),
+        world.bond_count(),
+        report.porosity
     ));
+    let loading = LoadingOptions {
+        record_every: record_interval(&specimen, material, req.loading),
+        ..req.loading
+    };
     let (result, test_steps) = match req.test {
-        Test::Ucs => ucs(&specimen, req, progress)?,
-        Test::Triaxial => triaxial_runs(&specimen, req, progress)?,
-        Test::Brazilian => brazilian_run(&specimen, req, progress)?,
+        Test::Ucs => ucs(&specimen, &loading, req.rate_check, progress)?,
+        Test::Triaxial => triaxial_runs(&specimen, &req.confining, &loading, progress)?,
+        Test::Brazilian => brazilian_run(&specimen, &loading, progress)?,
     };
     Ok(Output {
         test: req.test.name(),
@@ -252,6 +260,31 @@ fn run<S: Space>(
         wall_s: 0.0,
         genesis: GenesisOutput::from(report),
     })
+}
+
+/// Steps between recorded points: at least two times a stress wave takes to cross the specimen. The platens
+/// start at full speed, so the first wave rings through the specimen for a couple of crossings; the kernel
+/// stops a test once the force falls below 70% of its peak, and sampled more often than that it takes the
+/// ringing for a peak (the 3D Table 2 cylinder stopped after 350 steps at 34 kPa). A quasi-static curve holds
+/// nothing finer than that anyway. The wave speed is estimated from the contact modulus and the ball density.
+fn record_interval<S: Space>(
+    specimen: &Specimen<S>,
+    material: &Material,
+    loading: LoadingOptions,
+) -> u64 {
+    let length = match specimen.shape {
+        SpecimenShape::Cylinder { height, .. } | SpecimenShape::Prism { height, .. } => height,
+        SpecimenShape::Disc { diameter, .. } => diameter,
+    };
+    let wave_speed = (material.linear.modulus / material.density).sqrt();
+    let crossing_steps = length / wave_speed / specimen.world.timestep();
+    if crossing_steps.is_finite() {
+        loading
+            .record_every
+            .max((2.0 * crossing_steps).ceil() as u64)
+    } else {
+        loading.record_every
+    }
 }
 
 fn describe_shape(shape: SpecimenShape, dim: usize) -> String {
@@ -279,18 +312,21 @@ fn describe_shape(shape: SpecimenShape, dim: usize) -> String {
 
 fn ucs<S: Space>(
     specimen: &Specimen<S>,
-    req: &Request,
+    loading: &LoadingOptions,
+    rate_check: bool,
     progress: &mut ProgressLine,
 ) -> Result<TestRun, Failure> {
-    let full = uniaxial(specimen, &req.loading, &mut |p| {
+    let full = uniaxial(specimen, loading, &mut |p| {
         progress.update(describe("ucs", &p))
     })
     .map_err(run_failure)?;
     progress.finish();
-    let half = if req.rate_check {
+    let half = if rate_check {
+        // Twice the steps between points keeps them at the same strains as the full-rate curve.
         let loading = LoadingOptions {
-            strain_rate: 0.5 * req.loading.strain_rate,
-            ..req.loading
+            strain_rate: 0.5 * loading.strain_rate,
+            record_every: 2 * loading.record_every,
+            ..*loading
         };
         let half = uniaxial(specimen, &loading, &mut |p| {
             progress.update(describe("ucs at half rate", &p))
@@ -320,24 +356,22 @@ fn ucs<S: Space>(
 
 fn triaxial_runs<S: Space>(
     specimen: &Specimen<S>,
-    req: &Request,
+    confining: &[f64],
+    loading: &LoadingOptions,
     progress: &mut ProgressLine,
 ) -> Result<TestRun, Failure> {
     // The kernel reports progress without saying which confining stress it is at; each run counts its steps
     // from zero, so a step count that goes down means the next run has started.
     let (mut run, mut last_step) = (0, 0);
-    let result = triaxial(specimen, &req.confining, &req.loading, &mut |p| {
+    let result = triaxial(specimen, confining, loading, &mut |p| {
         if p.step < last_step {
             progress.finish();
             run += 1;
         }
         last_step = p.step;
-        let label = req
-            .confining
-            .get(run)
-            .map_or("triaxial".to_string(), |&s3| {
-                format!("triaxial {}", nominal_mpa(s3))
-            });
+        let label = confining.get(run).map_or("triaxial".to_string(), |&s3| {
+            format!("triaxial {}", nominal_mpa(s3))
+        });
         progress.update(describe(&label, &p));
     })
     .map_err(run_failure)?;
@@ -366,10 +400,10 @@ fn triaxial_runs<S: Space>(
 
 fn brazilian_run<S: Space>(
     specimen: &Specimen<S>,
-    req: &Request,
+    loading: &LoadingOptions,
     progress: &mut ProgressLine,
 ) -> Result<TestRun, Failure> {
-    let result = brazilian(specimen, &req.loading, &mut |p| {
+    let result = brazilian(specimen, loading, &mut |p| {
         progress.update(describe("brazilian", &p))
     })
     .map_err(run_failure)?;

@@ -50,7 +50,8 @@ impl Axis {
         let (lo, hi) = values
             .filter(|v| v.is_finite())
             .fold((0.0f64, 0.0f64), |(l, h), v| (l.min(v), h.max(v)));
-        let span = if hi > lo { hi - lo } else { 1.0 };
+        // A little headroom keeps a peak off the frame.
+        let span = if hi > lo { 1.03 * (hi - lo) } else { 1.0 };
         let (step, exponent) = round_step(span / TICKS);
         Axis {
             lo: (lo / step).floor() * step,
