@@ -785,13 +785,7 @@ impl<S: Space> World<S> {
         // 2. Law of motion.
         let clock = Instant::now();
         if let Some(i) = law_of_motion(&self.balls, &self.settings, dt, &mut self.scratch) {
-            return Err(Error::Unstable {
-                step,
-                what: format!(
-                    "ball {}: position or velocity is no longer finite",
-                    self.balls.id[i]
-                ),
-            });
+            return Err(self.ball_fault(step, i, "position or velocity is no longer finite"));
         }
         self.times.motion += clock.elapsed();
 
@@ -872,13 +866,7 @@ impl<S: Space> World<S> {
         );
         if let Some(i) = bad {
             self.walls = walls_before;
-            return Err(Error::Unstable {
-                step,
-                what: format!(
-                    "ball {}: contact force is no longer finite",
-                    self.balls.id[i]
-                ),
-            });
+            return Err(self.ball_fault(step, i, "contact force is no longer finite"));
         }
         self.times.gather += clock.elapsed();
 
@@ -926,6 +914,13 @@ impl<S: Space> World<S> {
         self.limiting_ball = limiting;
         self.max_speed = speed;
         Ok(())
+    }
+
+    fn ball_fault(&self, step: u64, i: usize, what: &str) -> Error {
+        Error::Unstable {
+            step,
+            what: format!("ball {}: {what}", self.balls.id[i]),
+        }
     }
 
     /// Largest displacement since the last build and largest speed, over the scratch state.
