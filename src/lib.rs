@@ -8,6 +8,7 @@
 pub mod ball;
 pub mod contact;
 pub mod error;
+pub mod ffi;
 pub mod fit;
 pub mod genesis;
 pub mod grid;

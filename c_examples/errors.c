@@ -1,0 +1,185 @@
+/* Every kind of bad call gets the right status and a message that names what is wrong, changes nothing, and
+ * crashes nothing. Exits 0 when every check holds. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "rockdem.h"
+
+static int checks = 0, failures = 0;
+
+/* The status must be `want` and the thread's last error message must contain `needle`. */
+static void expect(rd_status got, rd_status want, const char *needle, const char *what) {
+    char message[512];
+    rd_last_error_message(message, sizeof message);
+    ++checks;
+    if (got != want) {
+        fprintf(stderr, "FAIL %s: status %d, expected %d (%s)\n", what, (int)got, (int)want, message);
+        ++failures;
+    } else if (needle != NULL && strstr(message, needle) == NULL) {
+        fprintf(stderr, "FAIL %s: message '%s' does not mention '%s'\n", what, message, needle);
+        ++failures;
+    } else {
+        printf("ok   %-44s %d  %s\n", what, (int)got, want == RD_OK ? "" : message);
+    }
+}
+
+static void expect_true(int condition, const char *what) {
+    ++checks;
+    if (!condition) {
+        fprintf(stderr, "FAIL %s\n", what);
+        ++failures;
+    }
+}
+
+static void version(void) {
+    uint32_t major = 99, minor = 99, patch = 99, abi = 99;
+    expect(rd_version(&major, &minor, &patch, &abi), RD_OK, NULL, "rd_version");
+    expect_true(major == RD_VERSION_MAJOR && minor == RD_VERSION_MINOR && patch == RD_VERSION_PATCH &&
+                    abi == RD_ABI_VERSION,
+                "the library's version is the header's");
+    expect(rd_version(NULL, &minor, &patch, &abi), RD_NULL_ARGUMENT, "major is NULL", "rd_version(NULL)");
+}
+
+static void handles(void) {
+    rd_world *world = (rd_world *)&checks; /* must be reset to NULL on failure */
+    rd_micro *micro = NULL;
+    expect(rd_world_new(4, 1, &world), RD_INVALID_ARGUMENT, "dim", "rd_world_new(dim 4)");
+    expect_true(world == NULL, "a failed rd_world_new hands back NULL");
+    expect(rd_world_new(2, 1, NULL), RD_NULL_ARGUMENT, "out is NULL", "rd_world_new(out NULL)");
+    expect(rd_world_cycle(NULL, 1), RD_NULL_ARGUMENT, "world is NULL", "rd_world_cycle(NULL)");
+    expect(rd_micro_load("/nonexistent/micro.toml", &micro), RD_IO, "/nonexistent/micro.toml",
+           "rd_micro_load(missing file)");
+    expect_true(micro == NULL, "a failed rd_micro_load hands back NULL");
+    expect(rd_micro_load(NULL, &micro), RD_NULL_ARGUMENT, "path is NULL", "rd_micro_load(NULL)");
+    expect(rd_micro_parse("[micro]\nE_C = 1\n[specimen]\n", &micro), RD_INVALID_ARGUMENT, "E_C",
+           "rd_micro_parse(misspelt key)");
+    expect(rd_test_uniaxial(NULL, NULL, NULL), RD_NULL_ARGUMENT, "specimen is NULL",
+           "rd_test_uniaxial(NULL)");
+    rd_world_free(NULL);
+    rd_micro_free(NULL);
+    rd_specimen_free(NULL);
+}
+
+static size_t ball_count(const rd_world *world) {
+    size_t n = 0;
+    expect(rd_world_ball_count(world, &n), RD_OK, NULL, "rd_world_ball_count");
+    return n;
+}
+
+static void balls(rd_world *world) {
+    /* Two disks overlapping by 1 mm, so that they touch after a step. */
+    double positions[4] = {-0.0095, 0.0, 0.0095, 0.0};
+    double radii[2] = {0.01, 0.01}, densities[2] = {2650.0, 2650.0};
+    double bad_radii[2] = {0.01, NAN};
+    double buffer[6], before[4], bad_velocities[4] = {0.0, 0.0, INFINITY, 0.0};
+    double gravity[3] = {0.0, -9.81, 0.0};
+    uint64_t ids[2];
+
+    expect(rd_world_add_balls(world, 2, positions, 4, radii, densities, ids), RD_OK, NULL,
+           "rd_world_add_balls");
+    expect(rd_world_add_balls(world, 2, positions, 4, bad_radii, densities, ids), RD_INVALID_ARGUMENT,
+           "balls[1]: invalid ball.radius", "rd_world_add_balls(NaN radius)");
+    expect_true(ball_count(world) == 2, "a refused rd_world_add_balls adds no ball");
+    expect(rd_world_add_balls(world, 1, positions, 2, NULL, densities, ids), RD_NULL_ARGUMENT,
+           "radii is NULL", "rd_world_add_balls(radii NULL)");
+    expect(rd_world_add_balls(world, 2, positions, 6, radii, densities, ids), RD_INVALID_ARGUMENT,
+           "exactly 4", "rd_world_add_balls(3D positions)");
+
+    expect(rd_world_get_positions(world, NULL, 4), RD_NULL_ARGUMENT, "positions is NULL",
+           "rd_world_get_positions(NULL buffer)");
+    expect(rd_world_get_positions(world, buffer, 3), RD_BUFFER_TOO_SMALL, "4 are needed",
+           "rd_world_get_positions(short buffer)");
+    expect(rd_world_get_positions(world, buffer, 6), RD_INVALID_ARGUMENT, "exactly 4",
+           "rd_world_get_positions(3D buffer)");
+    expect(rd_world_remove_ball(world, 999), RD_NOT_FOUND, "unknown ball id 999",
+           "rd_world_remove_ball(unknown id)");
+    expect(rd_world_set_fixity(world, 12345, true, false), RD_NOT_FOUND, "12345",
+           "rd_world_set_fixity(unknown id)");
+
+    expect(rd_world_get_velocities(world, before, 4), RD_OK, NULL, "rd_world_get_velocities");
+    expect(rd_world_set_velocities(world, bad_velocities, 4), RD_INVALID_ARGUMENT, "velocities[2]",
+           "rd_world_set_velocities(infinite)");
+    expect(rd_world_get_velocities(world, buffer, 4), RD_OK, NULL, "rd_world_get_velocities");
+    expect_true(memcmp(before, buffer, sizeof before) == 0, "a refused set changes no velocity");
+    expect(rd_world_set_gravity(world, gravity, 3), RD_INVALID_ARGUMENT, "gravity",
+           "rd_world_set_gravity(3 components in 2D)");
+}
+
+static void settings(rd_world *world) {
+    rd_linear_params linear;
+    rd_bond_params bond;
+    expect(rd_linear_params_default(&linear), RD_OK, NULL, "rd_linear_params_default");
+    linear.struct_size = 8;
+    expect(rd_world_set_linear(world, &linear), RD_INVALID_ARGUMENT, "struct_size",
+           "rd_world_set_linear(unknown struct_size)");
+    expect(rd_linear_params_default(&linear), RD_OK, NULL, "rd_linear_params_default");
+    linear.modulus = -1.0;
+    expect(rd_world_set_linear(world, &linear), RD_INVALID_ARGUMENT, "modulus",
+           "rd_world_set_linear(negative modulus)");
+    expect(rd_world_set_linear(world, NULL), RD_NULL_ARGUMENT, "params is NULL",
+           "rd_world_set_linear(NULL)");
+    expect(rd_bond_params_default(&bond), RD_OK, NULL, "rd_bond_params_default");
+    bond.friction_angle_rad = 2.0;
+    expect(rd_world_set_parallel_bond(world, &bond, 1), RD_INVALID_ARGUMENT, "friction_angle",
+           "rd_world_set_parallel_bond(phi > 90 deg)");
+    expect(rd_world_add_bond(world, 0, 1), RD_INVALID_ARGUMENT, "bond.params",
+           "rd_world_add_bond(before the parameters)");
+    expect(rd_world_set_damping(world, 1.5), RD_INVALID_ARGUMENT, "local_damping",
+           "rd_world_set_damping(1.5)");
+    expect(rd_world_set_fixed_timestep(world, NAN), RD_INVALID_ARGUMENT, "fixed_dt",
+           "rd_world_set_fixed_timestep(NaN)");
+    expect(rd_world_remove_wall(world, 3), RD_NOT_FOUND, "unknown wall id 3",
+           "rd_world_remove_wall(unknown index)");
+    expect(rd_world_set_wall_servo(world, 0, 1e6, 1.0, 0.1), RD_NOT_FOUND, "wall",
+           "rd_world_set_wall_servo(unknown index)");
+}
+
+static void lists_and_cycle(rd_world *world) {
+    rd_contact contact;
+    size_t count = 99;
+    uint64_t steps_before = 0, steps_after = 0;
+    expect(rd_world_cycle(world, 1), RD_OK, NULL, "rd_world_cycle");
+    expect(rd_world_get_contacts(world, NULL, 0, &count), RD_BUFFER_TOO_SMALL, "room for 0",
+           "rd_world_get_contacts(no room)");
+    expect_true(count == 1, "the count is set when the buffer is too small");
+    expect(rd_world_get_contacts(world, &contact, 1, NULL), RD_NULL_ARGUMENT, "count is NULL",
+           "rd_world_get_contacts(count NULL)");
+    expect(rd_world_get_contacts(world, &contact, 1, &count), RD_OK, NULL, "rd_world_get_contacts");
+    expect_true(contact.ball_a == 0 && contact.ball_b == 1 && contact.force[0] > 0.0 && contact.force[2] == 0.0,
+                "the contact pushes ball 1 away along +x");
+    expect(rd_world_get_breaks(world, 0, NULL, 0, &count), RD_OK, NULL, "rd_world_get_breaks(empty log)");
+    expect_true(count == 0, "no breaks");
+
+    expect(rd_world_steps(world, &steps_before), RD_OK, NULL, "rd_world_steps");
+    expect(rd_world_set_fixed_timestep(world, 1.0), RD_OK, NULL, "rd_world_set_fixed_timestep(1 s)");
+    expect(rd_world_cycle(world, 10), RD_UNSTABLE, "exceeds the critical timestep",
+           "rd_world_cycle(timestep above critical)");
+    expect(rd_world_steps(world, &steps_after), RD_OK, NULL, "rd_world_steps");
+    expect_true(steps_before == steps_after, "a failed step is not taken");
+    expect(rd_world_cycle_until(world, NAN), RD_INVALID_ARGUMENT, "time", "rd_world_cycle_until(NaN)");
+}
+
+static void messages(void) {
+    char small[8];
+    size_t need;
+    expect(rd_world_cycle(NULL, 1), RD_NULL_ARGUMENT, "world is NULL", "rd_world_cycle(NULL)");
+    need = rd_last_error_message(NULL, 0);
+    expect_true(need == strlen("world is NULL") + 1, "the needed length counts the NUL");
+    expect_true(rd_last_error_message(small, sizeof small) == need, "a short buffer still gets the length");
+    expect_true(strcmp(small, "world i") == 0, "a short buffer gets a truncated, terminated copy");
+}
+
+int main(void) {
+    rd_world *world = NULL;
+    version();
+    handles();
+    expect(rd_world_new(2, 1, &world), RD_OK, NULL, "rd_world_new");
+    balls(world);
+    settings(world);
+    lists_and_cycle(world);
+    rd_world_free(world);
+    messages();
+    printf("%d checks, %d failed\n", checks, failures);
+    return failures == 0 ? 0 : 1;
+}

@@ -1,0 +1,345 @@
+//! The C examples in `c_examples/`, compiled against `include/rockdem.h` with `-Wall -Wextra -Werror -pedantic`
+//! (the C files as C99 and again as C++17, `coupling.cpp` as C++17), linked with the libraries cargo built
+//! next to this test, run, and checked: against the closed form (restitution, uniform field) and against the
+//! Rust API (the uniaxial test gives the same numbers to the last bit). When valgrind is on PATH every
+//! example also runs under it, on small inputs, and must show no error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1`
+//! (set by `.ci/run`) makes a missing valgrind a failure. Also: the libraries link nothing of the optimizer,
+//! and export every function the header declares.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use rockdem::genesis::{generate, GenesisOptions, Material, SpecimenShape};
+use rockdem::lab::{uniaxial, LoadingOptions};
+use rockdem::micro::MicroParams;
+use rockdem::D2;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `target/<profile>/deps`, where this test runs from and where cargo builds librockdem.a and librockdem.so
+/// with it. (`target/<profile>` holds copies only after a `cargo build`, so they may be stale under
+/// `cargo test`.)
+fn lib_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test knows its path");
+    exe.parent()
+        .expect("the test binary is in a directory")
+        .to_path_buf()
+}
+
+fn work_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("c_abi_examples");
+    std::fs::create_dir_all(&dir).expect("the cargo temp dir is writable");
+    dir
+}
+
+fn command_output(cmd: &mut Command) -> Output {
+    cmd.output()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"))
+}
+
+/// rustc of the toolchain that runs this test: the one beside `$CARGO`, else the one on PATH.
+fn rustc() -> PathBuf {
+    std::env::var_os("CARGO")
+        .map(|cargo| PathBuf::from(cargo).with_file_name("rustc"))
+        .filter(|p| p.exists())
+        .unwrap_or_else(|| "rustc".into())
+}
+
+/// The system libraries a Rust static library needs on this target, as rustc prints them for an empty one:
+/// rockdem's own dependencies are pure Rust, so what std needs is the whole list.
+fn native_static_libs() -> &'static [String] {
+    static LIBS: OnceLock<Vec<String>> = OnceLock::new();
+    LIBS.get_or_init(|| {
+        let dir = work_dir();
+        let source = dir.join("probe.rs");
+        std::fs::write(&source, "").unwrap();
+        let out = command_output(
+            Command::new(rustc())
+                .args(["--crate-type", "staticlib", "--crate-name", "probe"])
+                .args(["--print", "native-static-libs", "-o"])
+                .arg(dir.join("libprobe.a"))
+                .arg(&source),
+        );
+        let text = String::from_utf8_lossy(&out.stderr) + String::from_utf8_lossy(&out.stdout);
+        let line = text
+            .lines()
+            .find_map(|l| l.split_once("native-static-libs:"))
+            .unwrap_or_else(|| panic!("rustc printed no native-static-libs:\n{text}"))
+            .1;
+        line.split_whitespace().map(String::from).collect()
+    })
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Lang {
+    C99,
+    Cxx17,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Link {
+    Static,
+    Shared,
+}
+
+/// Compiles one example (a `.c` file may be compiled as C++17) and returns the executable.
+fn build(source: &str, lang: Lang, link: Link) -> PathBuf {
+    let path = root().join("c_examples").join(source);
+    let stem = path.file_stem().unwrap().to_string_lossy();
+    let exe = work_dir().join(format!(
+        "{stem}-{}-{}",
+        if lang == Lang::C99 { "c99" } else { "cxx17" },
+        if link == Link::Static {
+            "static"
+        } else {
+            "shared"
+        }
+    ));
+    let (compiler, standard) = match lang {
+        Lang::C99 => (std::env::var("CC").unwrap_or("cc".into()), "-std=c99"),
+        Lang::Cxx17 => (std::env::var("CXX").unwrap_or("c++".into()), "-std=c++17"),
+    };
+    let mut cmd = Command::new(compiler);
+    cmd.args([
+        standard,
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-pedantic",
+        "-g",
+        "-I",
+    ])
+    .arg(root().join("include"));
+    // `-x c++` makes the compiler read a .c file as C++; `-x none` goes back to guessing by suffix for the
+    // library that follows.
+    if lang == Lang::Cxx17 {
+        cmd.args(["-x", "c++"]).arg(&path).args(["-x", "none"]);
+    } else {
+        cmd.arg(&path);
+    }
+    cmd.arg("-o").arg(&exe);
+    match link {
+        Link::Static => cmd
+            .arg(lib_dir().join("librockdem.a"))
+            .args(native_static_libs()),
+        Link::Shared => cmd
+            .arg(format!("-L{}", lib_dir().display()))
+            .arg("-lrockdem")
+            .arg(format!("-Wl,-rpath,{}", lib_dir().display())),
+    };
+    let out = command_output(&mut cmd);
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}
+
+/// Runs an example, which must succeed, and returns what it printed.
+fn run(exe: &Path, args: &[&str]) -> String {
+    let out = command_output(Command::new(exe).args(args));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{} {args:?} exited with {}:\n{stdout}\n{}",
+        exe.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+fn valgrind_available() -> bool {
+    let found = Command::new("valgrind")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found && std::env::var_os("ROCKDEM_REQUIRE_VALGRIND").is_some_and(|v| v == "1") {
+        panic!("ROCKDEM_REQUIRE_VALGRIND=1 but valgrind is not on PATH");
+    }
+    found
+}
+
+/// Runs an example under valgrind (when there is one): no memory error, no definite or indirect leak.
+fn run_under_valgrind(exe: &Path, args: &[&str]) {
+    if !valgrind_available() {
+        eprintln!("valgrind not found; {} not checked under it", exe.display());
+        return;
+    }
+    let out = command_output(
+        Command::new("valgrind")
+            .args(["--error-exitcode=99", "--leak-check=full"])
+            .arg("--errors-for-leak-kinds=definite,indirect")
+            .arg(exe)
+            .args(args),
+    );
+    assert!(
+        out.status.success(),
+        "valgrind {} {args:?} exited with {}:\n{}",
+        exe.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The number an example printed on its line `key value`.
+fn value(output: &str, key: &str) -> f64 {
+    output
+        .lines()
+        .find_map(|l| l.strip_prefix(key)?.strip_prefix(' '))
+        .unwrap_or_else(|| panic!("no line '{key} ...' in:\n{output}"))
+        .trim()
+        .parse()
+        .unwrap_or_else(|e| panic!("'{key}' is not a number ({e}) in:\n{output}"))
+}
+
+#[test]
+fn hello_restitution_matches_the_closed_form() {
+    let exe = build("hello.c", Lang::C99, Link::Static);
+    let out = run(&exe, &[]);
+    let zeta = value(&out, "zeta");
+    let restitution = value(&out, "restitution");
+    // The damped linear oscillator: e = exp(-pi zeta / sqrt(1 - zeta^2)).
+    let closed = (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+    assert!(
+        (restitution / closed - 1.0).abs() < 0.01,
+        "restitution {restitution}, closed form {closed}"
+    );
+    // The same program built against the shared library prints the same.
+    assert_eq!(run(&build("hello.c", Lang::C99, Link::Shared), &[]), out);
+    run_under_valgrind(&exe, &[]);
+}
+
+/// A 2D micro file: the parameters of `calib/examples/table2.toml` on a rectangle `width` x 2 `width`, at a
+/// porosity this packing protocol reaches in 2D.
+fn micro_2d(width_mm: u32) -> PathBuf {
+    let table2 = std::fs::read_to_string(root().join("calib/examples/table2.toml")).unwrap();
+    let micro = &table2[..table2
+        .find("[specimen]")
+        .expect("table2 has a [specimen] table")];
+    let text = format!(
+        "{}\n[specimen]\nshape = \"rectangle\"\nwidth = \"{width_mm} mm\"\nheight = \"{} mm\"\n",
+        micro.replace("porosity = 0.36", "porosity = 0.18"),
+        2 * width_mm
+    );
+    let path = work_dir().join(format!("micro-2d-{width_mm}mm.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn ucs_equals_the_rust_uniaxial_test() {
+    let micro = micro_2d(40);
+    let exe = build("ucs.c", Lang::C99, Link::Static);
+    // Two threads in C, one in Rust: the results do not depend on the thread count.
+    let out = run(&exe, &[micro.to_str().unwrap(), "2", "2"]);
+
+    let m = MicroParams::from_path(&micro).unwrap();
+    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+    let options = GenesisOptions {
+        threads: 1,
+        ..GenesisOptions::default()
+    };
+    let specimen = generate::<D2>(&Material::from_micro(&m), shape, &options).unwrap();
+    let rust = uniaxial(&specimen, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    // %.17g round-trips a double exactly, so the numbers must be equal, not close.
+    assert_eq!(value(&out, "E"), rust.young_modulus, "{out}");
+    assert_eq!(value(&out, "UCS"), rust.ucs, "{out}");
+    assert_eq!(value(&out, "balls"), specimen.report.balls as f64);
+
+    run_under_valgrind(&exe, &[micro_2d(15).to_str().unwrap(), "2", "1"]);
+}
+
+#[test]
+fn coupling_moves_balls_as_the_field_implies() {
+    let exe = build("coupling.cpp", Lang::Cxx17, Link::Static);
+    let out = run(&exe, &["1000"]);
+    let error = value(&out, "max_relative_error");
+    assert!(error < 1e-6, "{out}");
+    assert!((value(&out, "time") - 1.0).abs() < 1e-12, "{out}");
+    run_under_valgrind(&exe, &["50"]);
+}
+
+#[test]
+fn errors_are_reported_and_crash_nothing() {
+    let exe = build("errors.c", Lang::C99, Link::Static);
+    let out = run(&exe, &[]);
+    assert!(out.contains(" 0 failed"), "{out}");
+    run_under_valgrind(&exe, &[]);
+}
+
+/// The header is valid C++ too: every C example compiles as C++17 under the same warnings, and runs.
+#[test]
+fn c_examples_compile_and_run_as_cpp17() {
+    let tiny = micro_2d(15);
+    for (source, args) in [
+        ("hello.c", vec![]),
+        ("errors.c", vec![]),
+        ("ucs.c", vec![tiny.to_str().unwrap(), "2", "1"]),
+    ] {
+        let exe = build(source, Lang::Cxx17, Link::Static);
+        run(&exe, &args);
+    }
+}
+
+fn tool_output(tool: &str, args: &[&str], file: &Path) -> String {
+    let out = command_output(Command::new(tool).args(args).arg(file));
+    assert!(
+        out.status.success(),
+        "{tool} {args:?} {} failed: {}",
+        file.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn libraries_link_nothing_of_the_optimizer() {
+    let (shared, archive) = (
+        lib_dir().join("librockdem.so"),
+        lib_dir().join("librockdem.a"),
+    );
+    for (what, symbols) in [
+        ("librockdem.so", tool_output("nm", &["-D"], &shared)),
+        ("librockdem.a", tool_output("nm", &["--no-sort"], &archive)),
+    ] {
+        let lower = symbols.to_lowercase();
+        for name in ["nlopt", "faer"] {
+            assert!(!lower.contains(name), "{what} has {name} symbols");
+        }
+    }
+    let deps = tool_output("ldd", &[], &shared);
+    assert!(!deps.contains("nlopt"), "librockdem.so links:\n{deps}");
+}
+
+#[test]
+fn the_shared_library_exports_every_function_of_the_header() {
+    let header = std::fs::read_to_string(root().join("include/rockdem.h")).unwrap();
+    let declared: Vec<&str> = header
+        .lines()
+        .filter(|l| !l.starts_with(' ') && !l.starts_with("typedef"))
+        .filter_map(|l| l.split_once('(').map(|(head, _)| head))
+        .filter_map(|head| head.rsplit([' ', '*']).next())
+        .filter(|name| name.starts_with("rd_"))
+        .collect();
+    assert!(declared.len() > 40, "found only {declared:?}");
+    let exported = tool_output(
+        "nm",
+        &["-D", "--defined-only"],
+        &lib_dir().join("librockdem.so"),
+    );
+    let exported: Vec<&str> = exported
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(2))
+        .collect();
+    for name in declared {
+        assert!(
+            exported.contains(&name),
+            "{name} is declared but not exported"
+        );
+    }
+}
