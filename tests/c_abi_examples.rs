@@ -1,7 +1,7 @@
 //! The C examples in `c_examples/`, compiled against `include/rockdem.h` with `-Wall -Wextra -Werror -pedantic`
 //! (the C files as C99 and again as C++17, `coupling.cpp` as C++17), linked with the libraries cargo built
 //! next to this test, run, and checked: against the closed form (restitution, uniform field) and against the
-//! Rust API (the uniaxial test gives the same numbers to the last bit). When valgrind is on PATH every
+//! Rust API (the uniaxial, biaxial and Brazilian tests give the same numbers to the last bit). When valgrind is on PATH every
 //! example also runs under it, on small inputs, and must show no error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1`
 //! (set by `.ci/run`) makes a missing valgrind a failure. Also: the libraries link nothing of the optimizer,
 //! and export every function the header declares.
@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-use rockdem::genesis::{generate, GenesisOptions, Material, SpecimenShape};
-use rockdem::lab::{uniaxial, LoadingOptions};
+use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
+use rockdem::lab::{brazilian, triaxial, uniaxial, LoadingOptions};
 use rockdem::micro::MicroParams;
 use rockdem::D2;
 
@@ -29,10 +29,25 @@ fn lib_dir() -> PathBuf {
         .to_path_buf()
 }
 
+/// Where the examples are built, one directory per profile so that a debug and a release run do not meet.
 fn work_dir() -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("c_abi_examples");
+    let profile = lib_dir()
+        .parent()
+        .and_then(Path::file_name)
+        .map_or("profile".into(), |p| p.to_string_lossy().into_owned());
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("c_abi_examples")
+        .join(profile);
     std::fs::create_dir_all(&dir).expect("the cargo temp dir is writable");
     dir
+}
+
+/// Writes a file in one step (a temporary file renamed into place), so that an example another test is
+/// running never reads it half written.
+fn write_file(path: &Path, text: &str) {
+    let tmp = path.with_extension(format!("tmp-{:?}", std::thread::current().id()));
+    std::fs::write(&tmp, text).unwrap();
+    std::fs::rename(&tmp, path).unwrap();
 }
 
 fn command_output(cmd: &mut Command) -> Output {
@@ -85,9 +100,12 @@ enum Link {
     Shared,
 }
 
-/// Compiles one example (a `.c` file may be compiled as C++17) and returns the executable.
+/// Compiles one example of `c_examples/` (a `.c` file may be compiled as C++17) and returns the executable.
 fn build(source: &str, lang: Lang, link: Link) -> PathBuf {
-    let path = root().join("c_examples").join(source);
+    build_file(&root().join("c_examples").join(source), lang, link)
+}
+
+fn build_file(path: &Path, lang: Lang, link: Link) -> PathBuf {
     let stem = path.file_stem().unwrap().to_string_lossy();
     let exe = work_dir().join(format!(
         "{stem}-{}-{}",
@@ -116,9 +134,9 @@ fn build(source: &str, lang: Lang, link: Link) -> PathBuf {
     // `-x c++` makes the compiler read a .c file as C++; `-x none` goes back to guessing by suffix for the
     // library that follows.
     if lang == Lang::Cxx17 {
-        cmd.args(["-x", "c++"]).arg(&path).args(["-x", "none"]);
+        cmd.args(["-x", "c++"]).arg(path).args(["-x", "none"]);
     } else {
-        cmd.arg(&path);
+        cmd.arg(path);
     }
     cmd.arg("-o").arg(&exe);
     match link {
@@ -227,8 +245,20 @@ fn micro_2d(width_mm: u32) -> PathBuf {
         2 * width_mm
     );
     let path = work_dir().join(format!("micro-2d-{width_mm}mm.toml"));
-    std::fs::write(&path, text).unwrap();
+    write_file(&path, &text);
     path
+}
+
+/// The 2D specimen of a micro file, generated in Rust as `rd_specimen_generate` does in C (or its disc).
+fn specimen_2d(micro: &Path, disc: bool) -> Specimen<D2> {
+    let m = MicroParams::from_path(micro).unwrap();
+    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+    let shape = if disc { shape.brazilian_disc() } else { shape };
+    let options = GenesisOptions {
+        threads: 1,
+        ..GenesisOptions::default()
+    };
+    generate::<D2>(&Material::from_micro(&m), shape, &options).unwrap()
 }
 
 #[test]
@@ -238,13 +268,7 @@ fn ucs_equals_the_rust_uniaxial_test() {
     // Two threads in C, one in Rust: the results do not depend on the thread count.
     let out = run(&exe, &[micro.to_str().unwrap(), "2", "2"]);
 
-    let m = MicroParams::from_path(&micro).unwrap();
-    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
-    let options = GenesisOptions {
-        threads: 1,
-        ..GenesisOptions::default()
-    };
-    let specimen = generate::<D2>(&Material::from_micro(&m), shape, &options).unwrap();
+    let specimen = specimen_2d(&micro, false);
     let rust = uniaxial(&specimen, &LoadingOptions::default(), &mut |_| {}).unwrap();
     // %.17g round-trips a double exactly, so the numbers must be equal, not close.
     assert_eq!(value(&out, "E"), rust.young_modulus, "{out}");
@@ -252,6 +276,34 @@ fn ucs_equals_the_rust_uniaxial_test() {
     assert_eq!(value(&out, "balls"), specimen.report.balls as f64);
 
     run_under_valgrind(&exe, &[micro_2d(15).to_str().unwrap(), "2", "1"]);
+}
+
+#[test]
+fn strength_tests_equal_the_rust_lab_tests() {
+    let micro = micro_2d(40);
+    let exe = build("strength.c", Lang::C99, Link::Static);
+    let out = run(&exe, &[micro.to_str().unwrap()]);
+
+    let specimen = specimen_2d(&micro, false);
+    let loading = LoadingOptions::default();
+    let biaxial = triaxial(&specimen, &[0.5e6, 2e6], &loading, &mut |_| {}).unwrap();
+    assert_eq!(value(&out, "peak_0"), biaxial.runs[0].peak, "{out}");
+    assert_eq!(value(&out, "peak_1"), biaxial.runs[1].peak, "{out}");
+    assert_eq!(value(&out, "friction_angle_rad"), biaxial.friction_angle);
+    assert_eq!(value(&out, "cohesion"), biaxial.cohesion);
+    let points: usize = biaxial.runs.iter().map(|r| r.curve.len() - 1).sum();
+    assert_eq!(value(&out, "progress_points"), points as f64);
+    let disc = brazilian(&specimen_2d(&micro, true), &loading, &mut |_| {}).unwrap();
+    assert_eq!(value(&out, "tensile_strength"), disc.tensile_strength);
+
+    // The host's own compression: it loads the platen, and the break log it reads is consistent.
+    assert_eq!(value(&out, "bonds"), specimen.world.bond_count() as f64);
+    assert!(value(&out, "platen_force") > 0.0, "{out}");
+    let breaks = value(&out, "host_breaks");
+    assert!(breaks > 0.0, "{out}");
+    assert_eq!(value(&out, "valid_breaks"), breaks, "{out}");
+
+    run_under_valgrind(&exe, &[micro_2d(15).to_str().unwrap()]);
 }
 
 #[test]
@@ -280,9 +332,30 @@ fn c_examples_compile_and_run_as_cpp17() {
         ("hello.c", vec![]),
         ("errors.c", vec![]),
         ("ucs.c", vec![tiny.to_str().unwrap(), "2", "1"]),
+        ("strength.c", vec![tiny.to_str().unwrap()]),
     ] {
         let exe = build(source, Lang::Cxx17, Link::Static);
         run(&exe, &args);
+    }
+}
+
+/// The example in the README's "Use from C" compiles, links both ways, and runs.
+#[test]
+fn readme_example_builds_and_runs() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let section = &readme[readme
+        .find("## Use from C")
+        .expect("the README has 'Use from C'")..];
+    let start = section
+        .find("```c\n")
+        .expect("'Use from C' has a C example")
+        + 5;
+    let code = &section[start..start + section[start..].find("```").unwrap()];
+    let path = work_dir().join("readme.c");
+    write_file(&path, code);
+    for link in [Link::Static, Link::Shared] {
+        let out = run(&build_file(&path, Lang::C99, link), &[]);
+        assert!(out.starts_with("ball 0 is at x = "), "{out}");
     }
 }
 
