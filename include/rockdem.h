@@ -513,6 +513,9 @@ rd_status rd_specimen_generate_disc(const rd_micro *micro,
  */
 void rd_specimen_free(rd_specimen *specimen);
 
+/**
+ * What genesis measured (`out->struct_size` set by the caller).
+ */
 rd_status rd_specimen_report(const rd_specimen *specimen, rd_genesis_report *out);
 
 /**
@@ -528,6 +531,10 @@ rd_status rd_specimen_world(const rd_specimen *specimen,
  */
 rd_status rd_loading_options_default(rd_loading_options *out);
 
+/**
+ * Runs the uniaxial test on a copy of the specimen, which stays as it was for further tests (so do the other
+ * tests). RD_UNSTABLE if the loading could not advance.
+ */
 rd_status rd_test_uniaxial(const rd_specimen *specimen,
                            const rd_loading_options *options,
                            rd_uniaxial_result *out);
@@ -645,6 +652,9 @@ rd_status rd_world_set_fixity(rd_world *world,
                               bool fix_translation,
                               bool fix_rotation);
 
+/**
+ * Balls in the world: the length, in balls, of every per-ball array.
+ */
 rd_status rd_world_ball_count(const rd_world *world, size_t *out);
 
 /**
@@ -727,8 +737,14 @@ rd_status rd_world_add_wall(rd_world *world,
                             const rd_linear_params *params,
                             size_t *index_out);
 
+/**
+ * Removes a wall and its contacts; the walls after it move down one index.
+ */
 rd_status rd_world_remove_wall(rd_world *world, size_t index);
 
+/**
+ * Walls in the world (valid indices are 0 to count - 1).
+ */
 rd_status rd_world_wall_count(const rd_world *world, size_t *out);
 
 /**

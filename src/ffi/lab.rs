@@ -169,6 +169,7 @@ impl From<&GenesisReport> for rd_genesis_report {
     }
 }
 
+/// What genesis measured (`out->struct_size` set by the caller).
 #[no_mangle]
 pub extern "C" fn rd_specimen_report(
     specimen: *const rd_specimen,
@@ -318,6 +319,8 @@ pub struct rd_uniaxial_result {
 
 impl Versioned for rd_uniaxial_result {}
 
+/// Runs the uniaxial test on a copy of the specimen, which stays as it was for further tests (so do the other
+/// tests). RD_UNSTABLE if the loading could not advance.
 #[no_mangle]
 pub extern "C" fn rd_test_uniaxial(
     specimen: *const rd_specimen,

@@ -401,8 +401,7 @@ pub(crate) fn vectors_in<V: Vector>(
     let data = array_in(data, len, name)?;
     if let Some(k) = data.iter().position(|x| !x.is_finite()) {
         return Err(FfiError::invalid(format!(
-            "{name}[{k}] (ball index {}) is {}, not a finite number",
-            k / V::LEN,
+            "{name}[{k}] is {}, not a finite number",
             data[k]
         )));
     }

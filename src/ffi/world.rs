@@ -302,9 +302,10 @@ pub extern "C" fn rd_world_set_parallel_bond(
 /// Sets the local damping coefficient alpha in [0, 1): 0.7 for quasi-static rock tests, 0 for dynamics.
 #[no_mangle]
 pub extern "C" fn rd_world_set_damping(world: *mut rd_world, alpha: f64) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_mut(world)?, w => update_settings(w, |s| s.local_damping = alpha)),
-    )
+    guard(|| {
+        let w = world_mut(world)?;
+        dispatch!(AnyWorld, w, w => update_settings(w, |s| s.local_damping = alpha))
+    })
 }
 
 /// Sets gravity [m/s^2], `dim` doubles.
@@ -407,6 +408,7 @@ pub extern "C" fn rd_world_set_fixity(
     })
 }
 
+/// Balls in the world: the length, in balls, of every per-ball array.
 #[no_mangle]
 pub extern "C" fn rd_world_ball_count(world: *const rd_world, out: *mut usize) -> rd_status {
     guard(|| {
@@ -437,9 +439,10 @@ pub extern "C" fn rd_world_get_positions(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&w.balls().position, out, len, "positions")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&w.balls().position, out, len, "positions"))
+    })
 }
 
 /// Velocities [m/s], `dim` per ball.
@@ -449,9 +452,10 @@ pub extern "C" fn rd_world_get_velocities(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&w.balls().velocity, out, len, "velocities")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&w.balls().velocity, out, len, "velocities"))
+    })
 }
 
 /// Spins [rad/s], rd_world_spin_components per ball.
@@ -461,9 +465,10 @@ pub extern "C" fn rd_world_get_spins(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&w.balls().spin, out, len, "spins")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&w.balls().spin, out, len, "spins"))
+    })
 }
 
 /// Radii [m], one per ball.
@@ -473,9 +478,10 @@ pub extern "C" fn rd_world_get_radii(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&w.balls().radius, out, len, "radii")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&w.balls().radius, out, len, "radii"))
+    })
 }
 
 /// Masses [kg], one per ball (2D: per unit thickness).
@@ -485,9 +491,10 @@ pub extern "C" fn rd_world_get_masses(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&w.balls().mass, out, len, "masses")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&w.balls().mass, out, len, "masses"))
+    })
 }
 
 /// The contact force on each ball from the last step [N], `dim` per ball (external forces and gravity not
@@ -498,9 +505,10 @@ pub extern "C" fn rd_world_get_contact_forces(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&w.balls().force, out, len, "contact_forces")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&w.balls().force, out, len, "contact_forces"))
+    })
 }
 
 /// Checks every value, then sets them ball by ball, so a bad value changes nothing.
@@ -526,9 +534,10 @@ pub extern "C" fn rd_world_set_positions(
     data: *const f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_mut(world)?, w => set_each(w, data, len, "positions", World::set_position)),
-    )
+    guard(|| {
+        let w = world_mut(world)?;
+        dispatch!(AnyWorld, w, w => set_each(w, data, len, "positions", World::set_position))
+    })
 }
 
 /// Sets every velocity [m/s], `dim` per ball.
@@ -538,9 +547,10 @@ pub extern "C" fn rd_world_set_velocities(
     data: *const f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_mut(world)?, w => set_each(w, data, len, "velocities", World::set_velocity)),
-    )
+    guard(|| {
+        let w = world_mut(world)?;
+        dispatch!(AnyWorld, w, w => set_each(w, data, len, "velocities", World::set_velocity))
+    })
 }
 
 /// Sets every spin [rad/s], rd_world_spin_components per ball.
@@ -550,9 +560,10 @@ pub extern "C" fn rd_world_set_spins(
     data: *const f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_mut(world)?, w => set_each(w, data, len, "spins", World::set_spin)),
-    )
+    guard(|| {
+        let w = world_mut(world)?;
+        dispatch!(AnyWorld, w, w => set_each(w, data, len, "spins", World::set_spin))
+    })
 }
 
 /// Sets the external force on every ball [N], `dim` per ball; it acts in every step until set again (a
@@ -563,9 +574,12 @@ pub extern "C" fn rd_world_set_external_forces(
     data: *const f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_mut(world)?, w => set_each(w, data, len, "external_forces", World::set_external_force)),
-    )
+    guard(|| {
+        let w = world_mut(world)?;
+        dispatch!(AnyWorld, w, w => {
+            set_each(w, data, len, "external_forces", World::set_external_force)
+        })
+    })
 }
 
 /// Sets the external moment on every ball [N m], rd_world_spin_components per ball; kept until set again.
@@ -575,9 +589,12 @@ pub extern "C" fn rd_world_set_external_moments(
     data: *const f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_mut(world)?, w => set_each(w, data, len, "external_moments", World::set_external_moment)),
-    )
+    guard(|| {
+        let w = world_mut(world)?;
+        dispatch!(AnyWorld, w, w => {
+            set_each(w, data, len, "external_moments", World::set_external_moment)
+        })
+    })
 }
 
 // ---- walls --------------------------------------------------------------------------------------------------
@@ -617,11 +634,13 @@ fn add_wall<S: Space>(
     Ok(w.add_wall(wall))
 }
 
+/// Removes a wall and its contacts; the walls after it move down one index.
 #[no_mangle]
 pub extern "C" fn rd_world_remove_wall(world: *mut rd_world, index: usize) -> rd_status {
     guard(|| Ok(dispatch!(AnyWorld, world_mut(world)?, w => w.remove_wall(index))?))
 }
 
+/// Walls in the world (valid indices are 0 to count - 1).
 #[no_mangle]
 pub extern "C" fn rd_world_wall_count(world: *const rd_world, out: *mut usize) -> rd_status {
     guard(|| {
@@ -638,9 +657,10 @@ pub extern "C" fn rd_world_set_wall_velocity(
     velocity: *const f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_mut(world)?, w => set_wall_velocity(w, index, velocity, len)),
-    )
+    guard(|| {
+        let w = world_mut(world)?;
+        dispatch!(AnyWorld, w, w => set_wall_velocity(w, index, velocity, len))
+    })
 }
 
 fn set_wall_velocity<S: Space>(
@@ -681,9 +701,10 @@ pub extern "C" fn rd_world_get_wall_force(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&[wall(w, index)?.force], out, len, "out")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&[wall(w, index)?.force], out, len, "out"))
+    })
 }
 
 /// The wall's current reference point [m], `dim` doubles (it moves with the wall).
@@ -694,9 +715,10 @@ pub extern "C" fn rd_world_get_wall_point(
     out: *mut f64,
     len: usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => vectors_out(&[wall(w, index)?.point], out, len, "out")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => vectors_out(&[wall(w, index)?.point], out, len, "out"))
+    })
 }
 
 fn wall<S: Space>(w: &World<S>, index: usize) -> FfiResult<&Wall<S>> {
@@ -801,9 +823,12 @@ pub extern "C" fn rd_world_get_contacts(
     capacity: usize,
     count: *mut usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => copy_list(w.contact_count(), contacts(w), out, capacity, count, "contacts")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => {
+            copy_list(w.contact_count(), contacts(w), out, capacity, count, "contacts")
+        })
+    })
 }
 
 fn contacts<S: Space>(w: &World<S>) -> impl Iterator<Item = rd_contact> + '_ {
@@ -832,9 +857,12 @@ pub extern "C" fn rd_world_get_bonds(
     capacity: usize,
     count: *mut usize,
 ) -> rd_status {
-    guard(
-        || dispatch!(AnyWorld, world_ref(world)?, w => copy_list(w.bond_count(), bonds(w), out, capacity, count, "bonds")),
-    )
+    guard(|| {
+        let w = world_ref(world)?;
+        dispatch!(AnyWorld, w, w => {
+            copy_list(w.bond_count(), bonds(w), out, capacity, count, "bonds")
+        })
+    })
 }
 
 fn bonds<S: Space>(w: &World<S>) -> impl Iterator<Item = rd_bond_state> + '_ {
