@@ -55,6 +55,19 @@ fn command_output(cmd: &mut Command) -> Output {
         .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"))
 }
 
+/// Runs a command that must succeed and returns what it printed; on failure the message shows everything.
+fn succeed(cmd: &mut Command) -> String {
+    let out = command_output(cmd);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{cmd:?} exited with {}:\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
 /// rustc of the toolchain that runs this test: the one beside `$CARGO`, else the one on PATH.
 fn rustc() -> PathBuf {
     std::env::var_os("CARGO")
@@ -148,27 +161,13 @@ fn build_file(path: &Path, lang: Lang, link: Link) -> PathBuf {
             .arg("-lrockdem")
             .arg(format!("-Wl,-rpath,{}", lib_dir().display())),
     };
-    let out = command_output(&mut cmd);
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(&mut cmd);
     exe
 }
 
 /// Runs an example, which must succeed, and returns what it printed.
 fn run(exe: &Path, args: &[&str]) -> String {
-    let out = command_output(Command::new(exe).args(args));
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "{} {args:?} exited with {}:\n{stdout}\n{}",
-        exe.display(),
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
+    succeed(Command::new(exe).args(args))
 }
 
 fn valgrind_available() -> bool {
@@ -188,19 +187,12 @@ fn run_under_valgrind(exe: &Path, args: &[&str]) {
         eprintln!("valgrind not found; {} not checked under it", exe.display());
         return;
     }
-    let out = command_output(
+    succeed(
         Command::new("valgrind")
             .args(["--error-exitcode=99", "--leak-check=full"])
             .arg("--errors-for-leak-kinds=definite,indirect")
             .arg(exe)
             .args(args),
-    );
-    assert!(
-        out.status.success(),
-        "valgrind {} {args:?} exited with {}:\n{}",
-        exe.display(),
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
     );
 }
 
@@ -360,14 +352,7 @@ fn readme_example_builds_and_runs() {
 }
 
 fn tool_output(tool: &str, args: &[&str], file: &Path) -> String {
-    let out = command_output(Command::new(tool).args(args).arg(file));
-    assert!(
-        out.status.success(),
-        "{tool} {args:?} {} failed: {}",
-        file.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
+    succeed(Command::new(tool).args(args).arg(file))
 }
 
 #[test]

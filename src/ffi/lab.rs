@@ -10,7 +10,10 @@ use super::{
     struct_size, versioned_in, versioned_out, versioned_slot, FfiResult, Versioned,
 };
 use crate::genesis::{generate, GenesisOptions, GenesisReport, Material, Specimen, SpecimenShape};
-use crate::lab::{brazilian, triaxial, uniaxial, LoadingOptions, Progress};
+use crate::lab::{
+    brazilian, triaxial, uniaxial, BrazilianResult, LoadingOptions, Progress, TriaxialResult,
+    UniaxialResult,
+};
 use crate::micro::MicroParams;
 use crate::space::{Space, D2, D3};
 
@@ -319,6 +322,26 @@ pub struct rd_uniaxial_result {
 
 impl Versioned for rd_uniaxial_result {}
 
+impl From<&UniaxialResult> for rd_uniaxial_result {
+    fn from(r: &UniaxialResult) -> Self {
+        rd_uniaxial_result {
+            struct_size: struct_size::<Self>(),
+            young_modulus: r.young_modulus,
+            poisson_ratio: r.poisson_ratio,
+            ucs: r.ucs,
+            peak_strain: r.peak_strain,
+            area: r.area,
+            breaks_tension: r.breaks.tension as u64,
+            breaks_shear: r.breaks.shear as u64,
+            balls: r.balls as u64,
+            contacts: r.contacts as u64,
+            bonds: r.bonds as u64,
+            steps: r.steps,
+            wall_s: r.wall_s,
+        }
+    }
+}
+
 /// Runs the uniaxial test on a copy of the specimen, which stays as it was for further tests (so do the other
 /// tests). RD_UNSTABLE if the loading could not advance.
 #[no_mangle]
@@ -332,22 +355,7 @@ pub extern "C" fn rd_test_uniaxial(
         let (options, mut progress) = loading(options)?;
         let slot = versioned_slot(out, "out")?;
         let r = dispatch!(AnySpecimen, s, s => uniaxial(s, &options, &mut progress)?);
-        let result = rd_uniaxial_result {
-            struct_size: struct_size::<rd_uniaxial_result>(),
-            young_modulus: r.young_modulus,
-            poisson_ratio: r.poisson_ratio,
-            ucs: r.ucs,
-            peak_strain: r.peak_strain,
-            area: r.area,
-            breaks_tension: r.breaks.tension as u64,
-            breaks_shear: r.breaks.shear as u64,
-            balls: r.balls as u64,
-            contacts: r.contacts as u64,
-            bonds: r.bonds as u64,
-            steps: r.steps,
-            wall_s: r.wall_s,
-        };
-        slot.write(result);
+        slot.write((&r).into());
         Ok(())
     })
 }
@@ -378,6 +386,24 @@ pub struct rd_triaxial_result {
 
 impl Versioned for rd_triaxial_result {}
 
+impl From<&TriaxialResult> for rd_triaxial_result {
+    fn from(r: &TriaxialResult) -> Self {
+        rd_triaxial_result {
+            struct_size: struct_size::<Self>(),
+            friction_angle_rad: r.friction_angle,
+            cohesion: r.cohesion,
+            r2: r.r2,
+            area: r.area,
+            breaks_tension: r.runs.iter().map(|run| run.breaks.tension as u64).sum(),
+            breaks_shear: r.runs.iter().map(|run| run.breaks.shear as u64).sum(),
+            balls: r.balls as u64,
+            bonds: r.bonds as u64,
+            steps: r.steps,
+            wall_s: r.wall_s,
+        }
+    }
+}
+
 /// Runs one test per confining stress (`n` >= 2 of them, `confining` [Pa]); `peaks_out` receives the `n`
 /// peak axial stresses sigma_1 [Pa].
 #[no_mangle]
@@ -399,20 +425,7 @@ pub extern "C" fn rd_test_triaxial(
         for (slot, run) in peaks.iter_mut().zip(&r.runs) {
             slot.write(run.peak);
         }
-        let result = rd_triaxial_result {
-            struct_size: struct_size::<rd_triaxial_result>(),
-            friction_angle_rad: r.friction_angle,
-            cohesion: r.cohesion,
-            r2: r.r2,
-            area: r.area,
-            breaks_tension: r.runs.iter().map(|run| run.breaks.tension as u64).sum(),
-            breaks_shear: r.runs.iter().map(|run| run.breaks.shear as u64).sum(),
-            balls: r.balls as u64,
-            bonds: r.bonds as u64,
-            steps: r.steps,
-            wall_s: r.wall_s,
-        };
-        slot.write(result);
+        slot.write((&r).into());
         Ok(())
     })
 }
@@ -439,6 +452,23 @@ pub struct rd_brazilian_result {
 
 impl Versioned for rd_brazilian_result {}
 
+impl From<&BrazilianResult> for rd_brazilian_result {
+    fn from(r: &BrazilianResult) -> Self {
+        rd_brazilian_result {
+            struct_size: struct_size::<Self>(),
+            tensile_strength: r.tensile_strength,
+            peak_force: r.peak_force,
+            breaks_tension: r.breaks.tension as u64,
+            breaks_shear: r.breaks.shear as u64,
+            balls: r.balls as u64,
+            contacts: r.contacts as u64,
+            bonds: r.bonds as u64,
+            steps: r.steps,
+            wall_s: r.wall_s,
+        }
+    }
+}
+
 /// Needs a disc from rd_specimen_generate_disc (RD_INVALID_ARGUMENT otherwise).
 #[no_mangle]
 pub extern "C" fn rd_test_brazilian(
@@ -451,19 +481,7 @@ pub extern "C" fn rd_test_brazilian(
         let (options, mut progress) = loading(options)?;
         let slot = versioned_slot(out, "out")?;
         let r = dispatch!(AnySpecimen, s, s => brazilian(s, &options, &mut progress)?);
-        let result = rd_brazilian_result {
-            struct_size: struct_size::<rd_brazilian_result>(),
-            tensile_strength: r.tensile_strength,
-            peak_force: r.peak_force,
-            breaks_tension: r.breaks.tension as u64,
-            breaks_shear: r.breaks.shear as u64,
-            balls: r.balls as u64,
-            contacts: r.contacts as u64,
-            bonds: r.bonds as u64,
-            steps: r.steps,
-            wall_s: r.wall_s,
-        };
-        slot.write(result);
+        slot.write((&r).into());
         Ok(())
     })
 }
