@@ -426,6 +426,33 @@ struct Measurement {
     seconds: f64,
     stages: StageTimes,
     samples: Vec<Sample>,
+    /// Change of `thread_times` over the timed run, where the platform reports it.
+    cpu: Option<ThreadTimes>,
+}
+
+/// Seconds this process's threads spent on a core and runnable but waiting for one, summed over threads.
+/// The wait is what other processes on a shared machine cost the run, so a reader can tell a slow kernel
+/// from a busy machine.
+#[derive(Clone, Copy, Debug)]
+struct ThreadTimes {
+    running: f64,
+    waiting: f64,
+}
+
+/// Sums the first two fields (nanoseconds on a core, nanoseconds waiting in the run queue) of every thread's
+/// `/proc/self/task/*/schedstat`; `None` where that file does not exist (not Linux, or no schedstats).
+fn thread_times() -> Option<ThreadTimes> {
+    let mut t = ThreadTimes {
+        running: 0.0,
+        waiting: 0.0,
+    };
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let text = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        let mut fields = text.split_whitespace().map(|f| f.parse::<f64>().ok());
+        t.running += fields.next()?? * 1e-9;
+        t.waiting += fields.next()?? * 1e-9;
+    }
+    Some(t)
 }
 
 fn stage_delta(after: StageTimes, before: StageTimes) -> StageTimes {
@@ -450,6 +477,7 @@ fn run_timed(scene: &mut Scene, steps: u64) -> rockdem::Result<Measurement> {
         1
     };
     let before = w.stage_times();
+    let cpu_before = thread_times();
     let mut samples = vec![];
     let mut seconds = 0.0;
     let mut done = 0;
@@ -467,10 +495,18 @@ fn run_timed(scene: &mut Scene, steps: u64) -> rockdem::Result<Measurement> {
             });
         }
     }
+    let cpu = match (cpu_before, thread_times()) {
+        (Some(a), Some(b)) => Some(ThreadTimes {
+            running: b.running - a.running,
+            waiting: b.waiting - a.waiting,
+        }),
+        _ => None,
+    };
     Ok(Measurement {
         seconds,
         stages: stage_delta(w.stage_times(), before),
         samples,
+        cpu,
     })
 }
 
@@ -491,6 +527,7 @@ struct Report {
     params: Vec<(&'static str, f64)>,
     settling: Option<Settling>,
     samples: Vec<Sample>,
+    cpu: Option<ThreadTimes>,
     /// Top and bottom platen stress at the end, bonded scene only.
     platen_stress: Option<(f64, f64)>,
 }
@@ -523,6 +560,7 @@ impl Report {
             params: scene.params.clone(),
             settling,
             samples: m.samples,
+            cpu: m.cpu,
             platen_stress: scene
                 .platens
                 .as_ref()
@@ -610,6 +648,13 @@ impl Report {
             "timestep           {:.4e} s  (critical {:.4e} s)",
             self.timestep, self.critical_timestep
         );
+        if let Some(c) = self.cpu {
+            let _ = writeln!(
+                o,
+                "thread time        {:.3} s on a core, {:.3} s runnable but waiting for one (other load)",
+                c.running, c.waiting
+            );
+        }
         let _ = writeln!(o, "stage times        seconds      % of wall");
         for (name, t) in self
             .stages
@@ -661,6 +706,14 @@ impl Report {
             ",\"critical_timestep_s\":{}",
             num(self.critical_timestep)
         );
+        if let Some(c) = self.cpu {
+            let _ = write!(
+                o,
+                ",\"thread_running_s\":{},\"thread_waiting_s\":{}",
+                num(c.running),
+                num(c.waiting)
+            );
+        }
         o.push_str(",\"stages\":{");
         for (k, (name, t)) in self.stage_rows().into_iter().enumerate() {
             let sep = if k == 0 { "" } else { "," };
