@@ -195,18 +195,22 @@ fn draw(coords: &[(f64, f64)], style: Style, colour: &str) -> String {
     }
 }
 
-/// In the top-left corner, which stays empty for curves that rise from the origin.
+/// In the bottom-right corner, which stays empty for the curves drawn here: they rise from the origin, and a
+/// test stops once the stress has fallen to 70% of its peak.
 fn legend(series: &[Series]) -> String {
     let longest = series.iter().map(|s| s.label.chars().count()).max();
     let Some(longest) = longest else {
         return String::new();
     };
-    let (x, y) = (LEFT + 10.0, TOP + 10.0);
     let width = 36.0 + 7.0 * longest as f64;
+    let height = 8.0 + 18.0 * series.len() as f64;
+    let (x, y) = (
+        WIDTH - RIGHT - 10.0 - width,
+        HEIGHT - BOTTOM - 10.0 - height,
+    );
     let mut out = format!(
-        r##"<rect x="{x}" y="{y}" width="{width}" height="{}" fill="white" fill-opacity="0.85" stroke="#999"/>
-"##,
-        8.0 + 18.0 * series.len() as f64
+        r##"<rect x="{x}" y="{y}" width="{width}" height="{height}" fill="white" fill-opacity="0.85" stroke="#999"/>
+"##
     );
     for (k, s) in series.iter().enumerate() {
         let colour = COLOURS[k % COLOURS.len()];

@@ -223,15 +223,26 @@ fn a_small_triaxial_run_fits_mohr_coulomb_and_writes_one_curve_per_confining_str
     assert!(read(&files, "triaxial_envelope.svg").contains("<circle"));
 }
 
+/// The kernel's Brazilian disc can turn between its frictionless platens until the force falls off with no
+/// bond broken; a strength read off that would be the seating's, so it is reported only when the disc broke.
 #[test]
-fn a_small_brazilian_run_reports_the_tensile_strength() {
+fn a_small_brazilian_run_reports_a_strength_only_when_the_disc_broke() {
     let dir = scratch("brazilian");
     let micro = write_micro(&dir, &small_2d());
     let files = dir.join("out");
     let args = ["--dim", "2", "--json", "--out", files.to_str().unwrap()];
-    let v = json_of(&measure("brazilian", &micro, &args));
+    let out = measure("brazilian", &micro, &args);
+    let err = stderr(&out);
+    assert!(!err.contains("panicked"), "{err}");
+    if out.status.code() == Some(1) {
+        assert!(err.contains("calibrate: error: brazilian:") && err.contains("no bond broken"));
+        return;
+    }
+    let v = json_of(&out);
     positive(&v, "tensile_strength_pa");
     positive(&v, "peak_force_n");
+    let breaks = v["breaks_tension"].as_u64().unwrap() + v["breaks_shear"].as_u64().unwrap();
+    assert!(breaks > 0, "a strength without a broken bond: {v}");
     assert!(read(&files, "brazilian_curve.csv").starts_with("step,diametral_strain,force_n\n"));
     assert!(read(&files, "brazilian_curve.svg").starts_with("<svg"));
 }
