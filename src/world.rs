@@ -14,7 +14,7 @@ use crate::contact::parallel_bond::{
     BondGeometry, BondKinematics, BondParams, BondState, BreakMode, Failure,
 };
 use crate::contact::{
-    renumber_pairs, Adjacency, BallView, ContactOut, PairContacts, Slot, WallContacts,
+    ball_removed, Adjacency, BallView, ContactOut, PairContacts, Slot, WallContacts,
 };
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::grid::near_pairs;
@@ -269,52 +269,16 @@ impl<S: Space> World<S> {
 
     /// Removes a ball with its contacts and bonds; the other balls keep their ids and contact history.
     pub fn remove_ball(&mut self, id: u64) -> Result<()> {
-        let to = self.balls.index_of(id)?;
-        let from = self.balls.len() - 1;
+        let to = self.balls.index_of(id)? as u32;
+        let from = self.balls.len() as u32 - 1;
         self.balls.remove(id)?;
-        let (to, from) = (to as u32, from as u32);
-        let n = self.balls.len();
-        let linear = renumber_pairs(&self.linear.pairs, to, from);
-        let mut kept: Vec<((u32, u32), Slot<LinearState<S>, S>)> = linear
-            .into_iter()
-            .zip(&self.linear.cur)
-            .filter_map(|(p, s)| p.map(|p| (p, *s)))
-            .collect();
-        kept.sort_by_key(|e| e.0);
-        self.linear = PairContacts {
-            adjacency: Adjacency::from_pairs(n, &[]),
-            pairs: kept.iter().map(|e| e.0).collect(),
-            nxt: kept.iter().map(|e| e.1).collect(),
-            cur: kept.iter().map(|e| e.1).collect(),
-        };
-        let map = |b: u32| if b == from { to } else { b };
-        let walls: Vec<((u32, u32), _)> = (0..self.wall_contacts.len())
-            .filter(|&k| self.wall_contacts.ball[k] != to)
-            .map(|k| {
-                (
-                    (map(self.wall_contacts.ball[k]), self.wall_contacts.wall[k]),
-                    self.wall_contacts.cur[k],
-                )
-            })
-            .collect();
-        let mut walls = walls;
-        walls.sort_by_key(|e| e.0);
-        self.wall_contacts = WallContacts {
-            ball: walls.iter().map(|e| e.0 .0).collect(),
-            wall: walls.iter().map(|e| e.0 .1).collect(),
-            nxt: walls.iter().map(|e| e.1).collect(),
-            cur: walls.iter().map(|e| e.1).collect(),
-            offsets: vec![],
-        };
-        let bonds = renumber_pairs(&self.bonds.contacts.pairs, to, from);
+        let (n, map) = (self.balls.len(), ball_removed(to, from));
+        self.linear.remap(n, &map, true);
+        self.wall_contacts.remap(n, |(b, w)| Some((map(b)?, w)));
         let b = &mut self.bonds;
-        let keep: Vec<usize> = (0..bonds.len()).filter(|&k| bonds[k].is_some()).collect();
-        b.contacts.pairs = keep.iter().filter_map(|&k| bonds[k]).collect();
-        b.contacts.cur = keep.iter().map(|&k| b.contacts.cur[k]).collect();
-        b.contacts.nxt = b.contacts.cur.clone();
-        b.geometry = keep.iter().map(|&k| b.geometry[k]).collect();
-        b.intact = keep.iter().map(|&k| b.intact[k]).collect();
-        b.contacts.adjacency = Adjacency::from_pairs(n, &b.contacts.pairs);
+        let kept = b.contacts.remap(n, &map, false);
+        b.geometry = kept.iter().map(|&k| b.geometry[k]).collect();
+        b.intact = kept.iter().map(|&k| b.intact[k]).collect();
         self.reference.clear();
         self.stale = true;
         Ok(())
@@ -335,16 +299,9 @@ impl<S: Space> World<S> {
             });
         }
         self.walls.remove(k);
-        let c = &self.wall_contacts;
-        let kept: Vec<usize> = (0..c.len()).filter(|&e| c.wall[e] as usize != k).collect();
-        let shift = |w: u32| if w as usize > k { w - 1 } else { w };
-        self.wall_contacts = WallContacts {
-            ball: kept.iter().map(|&e| c.ball[e]).collect(),
-            wall: kept.iter().map(|&e| shift(c.wall[e])).collect(),
-            cur: kept.iter().map(|&e| c.cur[e]).collect(),
-            nxt: kept.iter().map(|&e| c.cur[e]).collect(),
-            offsets: vec![],
-        };
+        let k = k as u32;
+        let shift = |(b, w): (u32, u32)| (w != k).then_some((b, if w > k { w - 1 } else { w }));
+        self.wall_contacts.remap(self.balls.len(), shift);
         self.stale = true;
         Ok(())
     }

@@ -71,6 +71,16 @@ pub struct LinearState<S: Space> {
     pub gap: f64,
 }
 
+impl<S: Space> super::Sided for LinearState<S> {
+    fn swapped(self) -> Self {
+        LinearState {
+            shear_force: -self.shear_force,
+            normal: -self.normal,
+            gap: self.gap,
+        }
+    }
+}
+
 /// The motion of side 2 relative to side 1 at the contact point.
 #[derive(Clone, Copy, Debug)]
 pub struct Kinematics<S: Space> {

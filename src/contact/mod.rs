@@ -191,20 +191,88 @@ impl<S: Space> WallContacts<S> {
     }
 }
 
-/// Renumbers contacts after `Balls::remove` moved ball `from` into slot `to` and dropped the old `to`.
-pub(crate) fn renumber_pairs(pairs: &[(u32, u32)], to: u32, from: u32) -> Vec<Option<(u32, u32)>> {
-    let map = |b: u32| if b == from { to } else { b };
-    pairs
+/// The renumbering `Balls::remove` implies: ball `from` moved into slot `to`, whose ball is gone. Maps a ball
+/// index to its new one, or `None` for the removed ball.
+pub(crate) fn ball_removed(to: u32, from: u32) -> impl Fn(u32) -> Option<u32> {
+    move |b| match b {
+        b if b == to => None,
+        b if b == from => Some(to),
+        b => Some(b),
+    }
+}
+
+/// Keeps the entries whose new key `map` gives, re-sorted by it when `sorted`; returns the old index of each.
+fn remap_keys<K: Copy + Ord>(
+    keys: &[K],
+    map: impl Fn(K) -> Option<K>,
+    sorted: bool,
+) -> Vec<(usize, K)> {
+    let mut kept: Vec<(usize, K)> = keys
         .iter()
-        .map(|&(i, j)| {
-            if i == to || j == to {
-                None
-            } else {
-                let (a, b) = (map(i), map(j));
-                Some((a.min(b), a.max(b)))
+        .enumerate()
+        .filter_map(|(k, &p)| map(p).map(|q| (k, q)))
+        .collect();
+    if sorted {
+        kept.sort_by_key(|e| e.1);
+    }
+    kept
+}
+
+/// Contact history that refers to its two sides: when renumbering swaps which ball is side 1, the history must
+/// be seen from the other side.
+pub trait Sided {
+    fn swapped(self) -> Self;
+}
+
+impl<St: Copy + Sided, S: Space> PairContacts<St, S> {
+    /// Keeps the contacts `map` gives a new pair (and their history), in `(i, j)` order when `sorted`; returns
+    /// the old index of every kept contact, for the data kept beside the list.
+    pub(crate) fn remap(
+        &mut self,
+        balls: usize,
+        map: impl Fn(u32) -> Option<u32>,
+        sorted: bool,
+    ) -> Vec<usize> {
+        let pair = |(i, j): (u32, u32)| Some((map(i)?, map(j)?));
+        let mut kept = remap_keys(&self.pairs, pair, false);
+        let mut cur: Vec<Slot<St, S>> = kept.iter().map(|e| self.cur[e.0]).collect();
+        for (e, slot) in kept.iter_mut().zip(cur.iter_mut()) {
+            if e.1 .0 > e.1 .1 {
+                e.1 = (e.1 .1, e.1 .0);
+                slot.state = slot.state.swapped();
             }
-        })
-        .collect()
+        }
+        let mut order: Vec<usize> = (0..kept.len()).collect();
+        if sorted {
+            order.sort_by_key(|&k| kept[k].1);
+        }
+        self.pairs = order.iter().map(|&k| kept[k].1).collect();
+        self.cur = order.iter().map(|&k| cur[k]).collect();
+        self.nxt = self.cur.clone();
+        self.adjacency = Adjacency::from_pairs(balls, &self.pairs);
+        order.into_iter().map(|k| kept[k].0).collect()
+    }
+}
+
+impl<S: Space> WallContacts<S> {
+    /// Keeps the contacts `map` gives a new `(ball, wall)` (and their history), in that order.
+    pub(crate) fn remap(&mut self, balls: usize, map: impl Fn((u32, u32)) -> Option<(u32, u32)>) {
+        let keys: Vec<(u32, u32)> = self
+            .ball
+            .iter()
+            .copied()
+            .zip(self.wall.iter().copied())
+            .collect();
+        let kept = remap_keys(&keys, map, true);
+        let pairs: Vec<(u32, u32)> = kept.iter().map(|e| e.1).collect();
+        let renamed = WallContacts {
+            ball: pairs.iter().map(|p| p.0).collect(),
+            wall: pairs.iter().map(|p| p.1).collect(),
+            cur: kept.iter().map(|e| self.cur[e.0]).collect(),
+            ..WallContacts::default()
+        };
+        *self = renamed.rebuilt(balls, pairs);
+    }
 }
 
 /// The geometry and relative motion of a ball pair: normal from ball 1 to ball 2, gap, contact point halfway

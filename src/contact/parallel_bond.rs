@@ -108,6 +108,20 @@ pub struct BondState<S: Space> {
     pub normal: S::V,
 }
 
+/// Seen from the other ball, force and couple on "side 2" change sign and the normal turns round; the normal
+/// force and the twist about the (reversed) normal stay as they are.
+impl<S: Space> super::Sided for BondState<S> {
+    fn swapped(self) -> Self {
+        BondState {
+            normal_force: self.normal_force,
+            shear_force: -self.shear_force,
+            twist: self.twist,
+            bending: -self.bending,
+            normal: -self.normal,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(C)]
 pub enum BreakMode {
