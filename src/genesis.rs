@@ -26,6 +26,9 @@ const STEPS_PER_STAGE: u64 = 100;
 /// Static equilibrium for settling: mean unbalanced force below this fraction of the mean contact force.
 const EQUILIBRIUM: f64 = 1e-2;
 const MAX_SETTLE_STEPS: u64 = 40_000;
+/// Radius growth per round while a packing is looser than its jamming porosity: fewer than `DIM + 1` contacts
+/// per ball on average, short of the `2 DIM` a jammed frictionless packing has.
+const LOOSE_GROWTH: f64 = 0.005;
 /// Fewer contacts than this make a ball a floater (P&C 2004: three).
 const FLOATER_CONTACTS: u32 = 3;
 /// Each round a floater's radius grows by this factor; after the last round the remaining floaters are removed.
@@ -348,6 +351,15 @@ pub fn generate<S: Space>(
         material.linear.modulus,
     )?;
     let (floaters_grown, floaters_removed) = eliminate_floaters(&mut world)?;
+    if 2 * floaters_removed > radii.len() {
+        return Err(Error::invalid(
+            "micro.porosity",
+            format!(
+                "{} leaves most balls without contacts; choose a denser packing",
+                material.porosity
+            ),
+        ));
+    }
     let isotropic_stress = mean_face_stress(&world, &vessel);
 
     let counts = world.contacts_per_ball();
@@ -517,12 +529,19 @@ fn install_isotropic_stress<S: Space>(
     let start = world.steps();
     while world.steps() - start < MAX_SETTLE_STEPS {
         let now = mean_face_stress(world, vessel);
-        if (now / stress - 1.0).abs() < 0.05 {
+        let counts = world.contacts_per_ball();
+        let loose = counts.iter().map(|&c| c as f64).sum::<f64>()
+            < (S::DIM + 1) as f64 * counts.len() as f64;
+        if (now / stress - 1.0).abs() < 0.05 && !loose {
             break;
         }
         // A contact's stress is about E* times its overlap over the ball radius, so this growth closes half
-        // of the gap between the two stresses.
-        let factor = 1.0 + 0.5 * (stress - now) / modulus;
+        // of the gap between the two stresses; a packing too loose to carry load first grows until it jams.
+        let factor = if loose {
+            1.0 + LOOSE_GROWTH
+        } else {
+            1.0 + 0.5 * (stress - now) / modulus
+        };
         let ids = world.balls().id.clone();
         for id in ids {
             let i = world.balls().index_of(id)?;

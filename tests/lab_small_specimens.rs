@@ -209,7 +209,7 @@ fn biaxial_peaks_rise_with_confinement_and_give_a_friction_angle() {
 }
 
 #[test]
-fn brazilian_strength_is_positive_and_below_ucs() {
+fn brazilian_disc_splits_in_tension_below_the_ucs() {
     let s = specimen(&table2(), 0.04);
     let u = uniaxial(&s, &LoadingOptions::default(), &mut |_| {}).unwrap();
     let mut m = table2();
@@ -218,11 +218,14 @@ fn brazilian_strength_is_positive_and_below_ucs() {
     let disc = SpecimenShape::from_micro(&m, 2).unwrap().brazilian_disc();
     let d = generate::<D2>(&Material::from_micro(&m), disc, &GenesisOptions::default()).unwrap();
     let b = brazilian(&d, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    // Bonded-particle models put UCS at 3 to 10 times the Brazilian strength (P&C 2004 report about 4 for their
+    // granite); real rock has 10 to 20. Either way the disc splits in tension.
+    let ratio = u.ucs / b.tensile_strength;
     assert!(
-        b.tensile_strength > 0.0 && b.tensile_strength < u.ucs,
-        "{} vs UCS {}",
-        b.tensile_strength,
-        u.ucs
+        ratio > 3.0 && ratio < 30.0,
+        "UCS {} over tensile strength {}",
+        u.ucs,
+        b.tensile_strength
     );
-    assert!(b.breaks.tension > 0);
+    assert!(b.breaks.tension > b.breaks.shear, "breaks {:?}", b.breaks);
 }

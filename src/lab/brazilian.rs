@@ -40,7 +40,10 @@ pub fn brazilian<S: Space>(
     };
     let thickness = if S::DIM == 3 { thickness } else { 1.0 };
     let mut world = specimen.world.clone();
-    let platens = Platens::add(&mut world)?;
+    // Loaded by one ball on each side, a disc between frictionless platens turns under the two contact forces
+    // that are not quite in line; friction as rock has it on steel holds it.
+    let friction = world.settings().linear.friction;
+    let platens = Platens::add(&mut world, friction)?;
     let (bonds, breaks_before) = (world.bond_count(), world.breaks().len());
     let scale = 0.5 * std::f64::consts::PI * diameter * thickness;
     let curve = compress(

@@ -122,7 +122,7 @@ pub(crate) fn frictionless<S: Space>(world: &World<S>) -> LinearParams {
     }
 }
 
-/// Loading platens at the two axial ends, frictionless as lubricated platens are meant to be.
+/// Loading platens at the two axial ends.
 pub(crate) struct Platens {
     pub bottom: usize,
     pub top: usize,
@@ -131,8 +131,12 @@ pub(crate) struct Platens {
 }
 
 impl Platens {
-    pub fn add<S: Space>(world: &mut World<S>) -> Result<Self> {
-        let contact = frictionless(world);
+    /// Platens with the balls' contact stiffness and the given friction.
+    pub fn add<S: Space>(world: &mut World<S>, friction: f64) -> Result<Self> {
+        let contact = LinearParams {
+            friction,
+            ..world.settings().linear
+        };
         let bottom = world.add_wall(touching_wall(world, axial::<S>(), contact)?);
         let top = world.add_wall(touching_wall(world, -axial::<S>(), contact)?);
         let p = Platens {
@@ -227,9 +231,13 @@ impl LateralGauge {
     }
 }
 
-/// Strain-controlled compression between the platens until the force has fallen to `stop_fraction` of its
-/// peak or the strain limit is reached. `between` runs after every recorded point (servo upkeep in the
-/// triaxial test); `stress_of` turns a force into the stress reported as progress.
+/// Strain-controlled compression between the platens. The platens speed up over the first few times a stress
+/// wave takes to cross the specimen, so the test does not start with a blow that rings through it. The test
+/// stops once the specimen has failed: bonds have broken and the force has fallen to `stop_fraction` of its
+/// peak, or has stayed below the peak for as much strain again as the peak took (a ductile specimen that
+/// only yields); or at the strain limit. A dip without any bond broken (seating) is not failure.
+/// `between` runs after every recorded point (servo upkeep in the triaxial test); `stress_of` turns a force
+/// into the stress reported as progress.
 pub(crate) fn compress<S: Space>(
     world: &mut World<S>,
     platens: &Platens,
@@ -241,34 +249,62 @@ pub(crate) fn compress<S: Space>(
 ) -> Result<Vec<CurvePoint>> {
     options.validate()?;
     let gauge = LateralGauge::new(world);
-    platens.drive(world, options.strain_rate)?;
-    let start = world.steps();
+    let ramp = RAMP_CROSSINGS * wave_crossing_time(world, platens.height);
+    let (start, t0, breaks0) = (world.steps(), world.time(), world.breaks().len());
     let mut curve = vec![CurvePoint::default()];
-    let mut peak = 0.0f64;
+    let mut peak = CurvePoint::default();
     loop {
-        world.cycle(options.record_every)?;
+        let elapsed = world.time() - t0;
+        platens.drive(
+            world,
+            options.strain_rate * (elapsed / ramp).clamp(0.0, 1.0).max(RAMP_START),
+        )?;
+        let steps = if elapsed < ramp {
+            options.record_every.min(RAMP_STEPS)
+        } else {
+            options.record_every
+        };
+        world.cycle(steps)?;
         let strain = (platens.height - platens.separation(world)) / platens.height;
         let force = platens.force(world);
-        peak = peak.max(force);
-        curve.push(CurvePoint {
+        let point = CurvePoint {
             step: world.steps() - start,
             axial_strain: strain,
             force,
             lateral_strain: gauge.strain(world),
-        });
+        };
+        if force > peak.force {
+            peak = point;
+        }
+        curve.push(point);
         between(world, strain)?;
         progress(Progress {
             test,
-            step: world.steps() - start,
+            step: point.step,
             strain,
             stress: force / stress_of,
-            peak: peak / stress_of,
+            peak: peak.force / stress_of,
         });
-        let fallen = peak > 0.0 && force < options.stop_fraction * peak && curve.len() > 3;
-        if fallen || strain > options.max_strain {
+        let broken = world.breaks().len() > breaks0;
+        let fallen = force < options.stop_fraction * peak.force;
+        let yielded = strain > 2.0 * peak.axial_strain;
+        if (broken && (fallen || yielded)) || strain > options.max_strain {
             return Ok(curve);
         }
     }
+}
+
+/// The platens reach full speed after this many wave crossings, starting from this fraction of it, adjusting
+/// the speed at least every `RAMP_STEPS` steps.
+const RAMP_CROSSINGS: f64 = 4.0;
+const RAMP_START: f64 = 0.05;
+const RAMP_STEPS: u64 = 10;
+
+/// Time a compression wave takes to cross `length` of the specimen, with the wave speed of a rod of the contact
+/// modulus and the ball density (an upper bound: the packing is softer).
+fn wave_crossing_time<S: Space>(world: &World<S>, length: f64) -> f64 {
+    let density = world.balls().density.first().copied().unwrap_or(1.0);
+    length / (world.settings().linear.modulus / density).sqrt()
 }
 
 /// The first point of the rising branch where the force reaches `fraction` of the peak, interpolated linearly:

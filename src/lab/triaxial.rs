@@ -90,7 +90,7 @@ fn run<S: Space>(
     let mut world = specimen.world.clone();
     let contact = frictionless(&world);
     let area = cross_section(specimen.shape, S::DIM);
-    let platens = Platens::add(&mut world)?;
+    let platens = Platens::add(&mut world, 0.0)?;
     let speed = 5.0 * options.strain_rate * platens.height;
     let mut walls = vec![];
     for n in lateral_normals::<S>(specimen.shape) {

@@ -38,7 +38,7 @@ pub fn uniaxial<S: Space>(
     let clock = Instant::now();
     let mut world = specimen.world.clone();
     let area = cross_section(specimen.shape, S::DIM);
-    let platens = Platens::add(&mut world)?;
+    let platens = Platens::add(&mut world, 0.0)?;
     let (bonds, breaks_before) = (world.bond_count(), world.breaks().len());
     let curve = compress(
         &mut world,
