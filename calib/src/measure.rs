@@ -8,10 +8,7 @@ use std::time::Instant;
 use rockdem::genesis::{
     generate, GenesisOptions, GenesisReport, Material, Specimen, SpecimenShape,
 };
-use rockdem::lab::{
-    brazilian, triaxial, uniaxial, BrazilianResult, BreakCounts, CurvePoint, LoadingOptions,
-    TriaxialResult, UniaxialResult,
-};
+use rockdem::lab::{brazilian, triaxial, uniaxial, CurvePoint, LoadingOptions};
 use rockdem::micro::MicroParams;
 use rockdem::units::{parse_quantity, Dimension};
 use rockdem::{Space, D2, D3};
@@ -242,10 +239,7 @@ fn run<S: Space>(
         world.bond_count(),
         report.porosity
     ));
-    let loading = LoadingOptions {
-        record_every: record_interval(&specimen, material, req.loading),
-        ..req.loading
-    };
+    let loading = req.loading;
     let (result, test_steps) = match req.test {
         Test::Ucs => ucs(&specimen, &loading, req.rate_check, progress)?,
         Test::Triaxial => triaxial_runs(&specimen, &req.confining, &loading, progress)?,
@@ -263,76 +257,6 @@ fn run<S: Space>(
         wall_s: 0.0,
         genesis: GenesisOutput::from(report),
     })
-}
-
-/// Steps between recorded points: at least two times a stress wave takes to cross the specimen. The platens
-/// start at full speed, so the first wave rings through the specimen for a couple of crossings; the kernel
-/// stops a test once the force falls below 70% of its peak, and sampled more often than that it takes the
-/// ringing for a peak (the 3D Table 2 cylinder stopped after 350 steps at 34 kPa). A quasi-static curve holds
-/// nothing finer than that anyway. The wave speed is estimated from the contact modulus and the ball density.
-fn record_interval<S: Space>(
-    specimen: &Specimen<S>,
-    material: &Material,
-    loading: LoadingOptions,
-) -> u64 {
-    let length = match specimen.shape {
-        SpecimenShape::Cylinder { height, .. } | SpecimenShape::Prism { height, .. } => height,
-        SpecimenShape::Disc { diameter, .. } => diameter,
-    };
-    let wave_speed = (material.linear.modulus / material.density).sqrt();
-    let crossing_steps = length / wave_speed / specimen.world.timestep();
-    if crossing_steps.is_finite() {
-        loading
-            .record_every
-            .max((2.0 * crossing_steps).ceil() as u64)
-    } else {
-        loading.record_every
-    }
-}
-
-/// How often a test is run again because the platens were still seating when it stopped.
-const SEATING_RETRIES: u32 = 5;
-
-/// The kernel stops a test once the platen force falls below 70% of its peak. The force can dip that far with
-/// no bond broken: while the platens seat, and when a Brazilian disc, held by one ball on each frictionless
-/// platen, turns under the couple of two contact forces that are not in line. The test then ends before it
-/// has begun. Failure breaks bonds, so a test that stopped short of the strain limit with none broken is run
-/// again recording half as often, until the dip falls between the recorded points the stop rule looks at;
-/// if it never does, no strength is reported at all rather than that of the dip. Returns the result and
-/// the loading that gave it.
-fn until_failure<T>(
-    label: &str,
-    mut loading: LoadingOptions,
-    progress: &mut ProgressLine,
-    mut test: impl FnMut(&LoadingOptions, &mut ProgressLine) -> rockdem::Result<T>,
-    failed: impl Fn(&T, &LoadingOptions) -> bool,
-) -> Result<(T, LoadingOptions), Failure> {
-    for _ in 0..=SEATING_RETRIES {
-        let result = test(&loading, progress).map_err(run_failure)?;
-        progress.finish();
-        if failed(&result, &loading) {
-            return Ok((result, loading));
-        }
-        loading.record_every *= 2;
-        progress.note(&format!(
-            "{label}: the force fell below 70% of its peak with no bond broken, which is not failure; \
-             again, recording every {} steps",
-            loading.record_every
-        ));
-    }
-    Err(Failure::Run(format!(
-        "{label}: in {} tries the platen force fell below 70% of its peak with no bond broken (the platens \
-         seating, or the specimen turning or slipping between them), so the test stopped before failure and \
-         measured nothing",
-        SEATING_RETRIES + 1
-    )))
-}
-
-fn stopped_by_failure(curve: &[CurvePoint], breaks: BreakCounts, loading: &LoadingOptions) -> bool {
-    let strain_limit = curve
-        .last()
-        .is_some_and(|p| p.axial_strain > loading.max_strain);
-    breaks.tension + breaks.shear > 0 || strain_limit
 }
 
 fn describe_shape(shape: SpecimenShape, dim: usize) -> String {
@@ -364,22 +288,19 @@ fn ucs<S: Space>(
     rate_check: bool,
     progress: &mut ProgressLine,
 ) -> Result<TestRun, Failure> {
-    let run = |label: &'static str| {
-        move |l: &LoadingOptions, p: &mut ProgressLine| {
-            uniaxial(specimen, l, &mut |x| p.update(describe(label, &x)))
-        }
+    let run = |label: &'static str, l: &LoadingOptions, p: &mut ProgressLine| {
+        let result =
+            uniaxial(specimen, l, &mut |x| p.update(describe(label, &x))).map_err(run_failure);
+        p.finish();
+        result
     };
-    let failed = |r: &UniaxialResult, l: &LoadingOptions| stopped_by_failure(&r.curve, r.breaks, l);
-    let (full, loading) = until_failure("ucs", *loading, progress, run("ucs"), failed)?;
+    let full = run("ucs", loading, progress)?;
     let half = if rate_check {
-        // Twice the steps between points keeps them at the same strains as the full-rate curve.
         let loading = LoadingOptions {
             strain_rate: 0.5 * loading.strain_rate,
-            record_every: 2 * loading.record_every,
-            ..loading
+            ..*loading
         };
-        let label = "ucs at half rate";
-        Some(until_failure(label, loading, progress, run(label), failed)?.0)
+        Some(run("ucs at half rate", &loading, progress)?)
     } else {
         None
     };
@@ -408,26 +329,20 @@ fn triaxial_runs<S: Space>(
 ) -> Result<TestRun, Failure> {
     // The kernel reports progress without saying which confining stress it is at; each run counts its steps
     // from zero, so a step count that goes down means the next run has started.
-    let test = |l: &LoadingOptions, line: &mut ProgressLine| {
-        let (mut run, mut last_step) = (0, 0);
-        triaxial(specimen, confining, l, &mut |p| {
-            if p.step < last_step {
-                line.finish();
-                run += 1;
-            }
-            last_step = p.step;
-            let label = confining.get(run).map_or("triaxial".to_string(), |&s3| {
-                format!("triaxial {}", nominal_mpa(s3))
-            });
-            line.update(describe(&label, &p));
-        })
-    };
-    let failed = |r: &TriaxialResult, l: &LoadingOptions| {
-        r.runs
-            .iter()
-            .all(|run| stopped_by_failure(&run.curve, run.breaks, l))
-    };
-    let (result, _) = until_failure("triaxial", *loading, progress, test, failed)?;
+    let (mut run, mut last_step) = (0, 0);
+    let result = triaxial(specimen, confining, loading, &mut |p| {
+        if p.step < last_step {
+            progress.finish();
+            run += 1;
+        }
+        last_step = p.step;
+        let label = confining.get(run).map_or("triaxial".to_string(), |&s3| {
+            format!("triaxial {}", nominal_mpa(s3))
+        });
+        progress.update(describe(&label, &p));
+    })
+    .map_err(run_failure)?;
+    progress.finish();
     let runs = result
         .runs
         .into_iter()
@@ -455,12 +370,11 @@ fn brazilian_run<S: Space>(
     loading: &LoadingOptions,
     progress: &mut ProgressLine,
 ) -> Result<TestRun, Failure> {
-    let test = |l: &LoadingOptions, line: &mut ProgressLine| {
-        brazilian(specimen, l, &mut |p| line.update(describe("brazilian", &p)))
-    };
-    let failed =
-        |r: &BrazilianResult, l: &LoadingOptions| stopped_by_failure(&r.curve, r.breaks, l);
-    let (result, _) = until_failure("brazilian", *loading, progress, test, failed)?;
+    let result = brazilian(specimen, loading, &mut |p| {
+        progress.update(describe("brazilian", &p))
+    })
+    .map_err(run_failure)?;
+    progress.finish();
     let output = BrazilianOutput {
         tensile_strength_pa: result.tensile_strength,
         peak_force_n: result.peak_force,

@@ -223,21 +223,14 @@ fn a_small_triaxial_run_fits_mohr_coulomb_and_writes_one_curve_per_confining_str
     assert!(read(&files, "triaxial_envelope.svg").contains("<circle"));
 }
 
-/// The kernel's Brazilian disc can turn between its frictionless platens until the force falls off with no
-/// bond broken; a strength read off that would be the seating's, so it is reported only when the disc broke.
+/// A Brazilian disc splits: the strength comes with broken bonds.
 #[test]
-fn a_small_brazilian_run_reports_a_strength_only_when_the_disc_broke() {
+fn a_small_brazilian_run_reports_the_splitting_strength() {
     let dir = scratch("brazilian");
-    let micro = write_micro(&dir, &small_2d());
+    let micro = write_micro(&dir, &edited(&small_2d(), "width", "width = \"40 mm\""));
     let files = dir.join("out");
     let args = ["--dim", "2", "--json", "--out", files.to_str().unwrap()];
     let out = measure("brazilian", &micro, &args);
-    let err = stderr(&out);
-    assert!(!err.contains("panicked"), "{err}");
-    if out.status.code() == Some(1) {
-        assert!(err.contains("calibrate: error: brazilian:") && err.contains("no bond broken"));
-        return;
-    }
     let v = json_of(&out);
     positive(&v, "tensile_strength_pa");
     positive(&v, "peak_force_n");

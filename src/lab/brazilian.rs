@@ -56,14 +56,19 @@ pub fn brazilian<S: Space>(
         progress,
     )?;
     let peak_force = curve.iter().map(|p| p.force).fold(0.0, f64::max);
-    if peak_force <= 0.0 {
-        return Err(Error::invalid("brazilian", "the disc carried no load"));
+    let breaks = count_breaks(&world, breaks_before);
+    if peak_force <= 0.0 || breaks.tension + breaks.shear == 0 {
+        // A peak without a broken bond is the disc seating or sliding, not its strength.
+        return Err(Error::invalid(
+            "brazilian",
+            "the disc reached the strain limit without a bond breaking",
+        ));
     }
     Ok(BrazilianResult {
         tensile_strength: peak_force / scale,
         peak_force,
         curve,
-        breaks: count_breaks(&world, breaks_before),
+        breaks,
         balls: world.balls().len(),
         contacts: world.contact_count(),
         bonds,
