@@ -21,7 +21,7 @@ use crate::grid::near_pairs;
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
 use crate::timestep::{ball_critical_dt, min_dt};
-use crate::wall::Wall;
+use crate::wall::{Wall, WallMotion};
 
 /// Below this many items a parallel loop is not split further: rayon's overhead would exceed the work.
 const GRAIN: usize = 512;
@@ -310,6 +310,35 @@ impl<S: Space> World<S> {
         &self.walls
     }
 
+    /// Moves a wall at a prescribed velocity from now on. A change of motion, unlike one of geometry, leaves
+    /// the neighbour lists valid, so this is cheap enough to call between any two steps.
+    pub fn set_wall_velocity(&mut self, k: usize, velocity: S::V) -> Result<()> {
+        let w = self.wall_at(k)?;
+        w.set_velocity(velocity)?;
+        w.motion = WallMotion::Prescribed;
+        Ok(())
+    }
+
+    /// Servo-controls a wall to `target_stress` over `area` from now on (see [`WallMotion::Servo`]); as cheap
+    /// as [`World::set_wall_velocity`].
+    pub fn set_wall_servo(
+        &mut self,
+        k: usize,
+        target_stress: f64,
+        area: f64,
+        max_speed: f64,
+    ) -> Result<()> {
+        self.wall_at(k)?.set_servo(target_stress, area, max_speed)
+    }
+
+    fn wall_at(&mut self, k: usize) -> Result<&mut Wall<S>> {
+        self.walls.get_mut(k).ok_or(Error::NotFound {
+            what: "wall",
+            id: k as u64,
+        })
+    }
+
+    /// Any change to a wall; its geometry may change, so the neighbour lists are rebuilt before the next step.
     pub fn wall_mut(&mut self, k: usize) -> Result<&mut Wall<S>> {
         self.stale = true;
         self.walls.get_mut(k).ok_or(Error::NotFound {

@@ -11,7 +11,7 @@ use crate::contact::linear::LinearParams;
 use crate::contact::parallel_bond::{BondParams, BreakMode, Strength};
 use crate::error::Result;
 use crate::space::{Space, Vector, D2, D3};
-use crate::wall::{Wall, WallMotion};
+use crate::wall::Wall;
 use crate::world::{Settings, World};
 
 /// A world of balls and walls, 2D or 3D as chosen by `rd_world_new`.
@@ -670,10 +670,7 @@ fn set_wall_velocity<S: Space>(
     len: usize,
 ) -> FfiResult<()> {
     let v = vector_in(velocity, len, "velocity")?;
-    let wall = w.wall_mut(index)?;
-    wall.set_velocity(v)?;
-    wall.motion = WallMotion::Prescribed;
-    Ok(())
+    Ok(w.set_wall_velocity(index, v)?)
 }
 
 /// Servo-controls a wall along its normal to hold the compressive stress `target_stress` [Pa] over `area`
@@ -688,7 +685,7 @@ pub extern "C" fn rd_world_set_wall_servo(
 ) -> rd_status {
     guard(|| {
         Ok(dispatch!(AnyWorld, world_mut(world)?, w => {
-            w.wall_mut(index).and_then(|wall| wall.set_servo(target_stress, area, max_speed))
+            w.set_wall_servo(index, target_stress, area, max_speed)
         })?)
     })
 }

@@ -11,7 +11,7 @@ use crate::contact::parallel_bond::BreakMode;
 use crate::error::{positive, Error, Result};
 use crate::genesis::SpecimenShape;
 use crate::space::{unit, Space, Vector};
-use crate::wall::{Wall, WallMotion};
+use crate::wall::Wall;
 use crate::world::World;
 
 pub use brazilian::{brazilian, BrazilianResult};
@@ -165,9 +165,7 @@ impl Platens {
     pub fn drive<S: Space>(&self, world: &mut World<S>, strain_rate: f64) -> Result<()> {
         let speed = 0.5 * strain_rate * self.height;
         for (k, sign) in [(self.bottom, 1.0), (self.top, -1.0)] {
-            let w = world.wall_mut(k)?;
-            w.motion = WallMotion::Prescribed;
-            w.velocity = axial::<S>() * (sign * speed);
+            world.set_wall_velocity(k, axial::<S>() * (sign * speed))?;
         }
         Ok(())
     }

@@ -12,7 +12,6 @@ use crate::error::{non_negative, Error, Result};
 use crate::fit::mohr_coulomb_from_peaks;
 use crate::genesis::{Specimen, SpecimenShape, FACETS};
 use crate::space::{Space, Vector};
-use crate::wall::WallMotion;
 use crate::world::World;
 
 /// Hydrostatic loading is held when every wall is within this fraction of the confining stress.
@@ -107,8 +106,7 @@ fn run<S: Space>(
     let keep_confined = |w: &mut World<S>, _strain: f64| -> Result<()> {
         let height = platens.separation(w);
         for c in &walls {
-            w.wall_mut(c.wall)?
-                .set_servo(confining, c.width * height, speed)?;
+            w.set_wall_servo(c.wall, confining, c.width * height, speed)?;
         }
         Ok(())
     };
@@ -156,15 +154,13 @@ fn hydrostatic<S: Space>(
         return Ok(());
     }
     for k in [platens.bottom, platens.top] {
-        world.wall_mut(k)?.set_servo(confining, area, speed)?;
+        world.set_wall_servo(k, confining, area, speed)?;
     }
     let start = world.steps();
     while world.steps() - start < MAX_HYDROSTATIC_STEPS {
         let height = platens.separation(world);
         for c in walls {
-            world
-                .wall_mut(c.wall)?
-                .set_servo(confining, c.width * height, speed)?;
+            world.set_wall_servo(c.wall, confining, c.width * height, speed)?;
         }
         world.cycle(100)?;
         let held = |k: usize, a: f64| {
@@ -176,7 +172,7 @@ fn hydrostatic<S: Space>(
         }
     }
     for k in [platens.bottom, platens.top] {
-        world.wall_mut(k)?.motion = WallMotion::Prescribed;
+        world.set_wall_velocity(k, S::V::zero())?;
     }
     Ok(())
 }
