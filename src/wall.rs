@@ -33,7 +33,7 @@ pub struct Wall<S: Space> {
     pub contact: LinearParams,
     /// Force the balls exert on the wall, summed over its contacts in the last force pass.
     pub force: S::V,
-    /// Sum of the normal stiffnesses of the wall's active contacts, for the servo gain.
+    /// Sum of the normal stiffnesses of the wall's touching contacts, for the servo gain.
     pub stiffness: f64,
     /// Distance the wall has moved since the last neighbour-list build (drives the Verlet skin check).
     pub(crate) moved: f64,
@@ -92,11 +92,18 @@ impl<S: Space> Wall<S> {
     /// Signed distance of a point from the wall plane, or `None` when the point lies beyond the patch.
     #[inline(always)]
     pub(crate) fn distance(&self, x: S::V) -> Option<f64> {
+        self.distance_within(x, 0.0)
+    }
+
+    /// As [`Wall::distance`], for a patch grown by `margin`: the neighbour list must hold a ball that can slide
+    /// onto the patch before the next rebuild.
+    #[inline(always)]
+    pub(crate) fn distance_within(&self, x: S::V, margin: f64) -> Option<f64> {
         let r = x - self.point;
         let s = r.dot(self.normal);
         if let Some(e) = self.extent {
             let tangential = r - self.normal * s;
-            if tangential.norm2() > e * e {
+            if tangential.norm2() > (e + margin) * (e + margin) {
                 return None;
             }
         }

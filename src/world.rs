@@ -859,8 +859,12 @@ impl<S: Space> World<S> {
         // 6. Wall forces and servo control.
         let clock = Instant::now();
         sum_wall_forces(&mut self.walls, wall_contacts);
-        for w in &mut self.walls {
-            w.servo(dt.max(self.dt));
+        // The servo gain divides by the timestep; before the first step there is none to use.
+        let servo_dt = dt.max(self.dt);
+        if servo_dt > 0.0 {
+            for w in &mut self.walls {
+                w.servo(servo_dt);
+            }
         }
         self.times.servo += clock.elapsed();
 
@@ -911,18 +915,19 @@ impl<S: Space> World<S> {
 
     /// Largest displacement since the last build and largest speed, over the scratch state.
     fn displacement_and_speed(&self) -> (f64, f64) {
-        if self.reference.len() != self.scratch.position.len() {
-            return (f64::INFINITY, 0.0);
-        }
         let s = &self.scratch;
+        // Without a reference (balls added or removed) every ball counts as having moved too far.
+        let fresh = self.reference.len() != s.position.len();
         (0..s.position.len())
             .into_par_iter()
             .with_min_len(GRAIN)
             .map(|i| {
-                (
-                    (s.position[i] - self.reference[i]).norm(),
-                    s.velocity[i].norm(),
-                )
+                let moved = if fresh {
+                    f64::INFINITY
+                } else {
+                    (s.position[i] - self.reference[i]).norm()
+                };
+                (moved, s.velocity[i].norm())
             })
             .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)))
     }
@@ -939,7 +944,7 @@ impl<S: Space> World<S> {
         let mut wall_pairs = vec![];
         for i in 0..n {
             for (k, w) in self.walls.iter().enumerate() {
-                if let Some(s) = w.distance(x[i]) {
+                if let Some(s) = w.distance_within(x[i], r[i] + self.skin) {
                     if s > -r[i] && s - r[i] < self.skin {
                         wall_pairs.push((i as u32, k as u32));
                     }
@@ -1193,7 +1198,7 @@ fn sum_wall_forces<S: Space>(walls: &mut [Wall<S>], c: &WallContacts<S>) {
         let slot = &c.nxt[k];
         w.force += slot.out.force;
         if slot.state.gap < 0.0 {
-            w.stiffness += slot.out.kt;
+            w.stiffness += slot.out.kt - slot.out.ks;
         }
     }
 }

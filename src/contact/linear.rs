@@ -141,6 +141,8 @@ impl LinearLaw {
                 shear
             };
         }
+        // The full normal dashpot (PFC's mode 0): while the balls separate the total normal force may pull, which
+        // is what makes the contact the damped linear oscillator whose restitution has a closed form.
         let mut force = n * (elastic_normal - self.cn * vn) + shear;
         if !sliding {
             force -= vs * self.cs;

@@ -249,7 +249,11 @@ pub(crate) fn compress<S: Space>(
     let gauge = LateralGauge::new(world);
     let ramp = RAMP_CROSSINGS * wave_crossing_time(world, platens.height);
     let (start, t0, breaks0) = (world.steps(), world.time(), world.breaks().len());
-    let mut curve = vec![CurvePoint::default()];
+    // The start: a confined specimen already carries the confining force.
+    let mut curve = vec![CurvePoint {
+        force: platens.force(world),
+        ..CurvePoint::default()
+    }];
     let mut peak = CurvePoint::default();
     loop {
         let elapsed = world.time() - t0;
@@ -309,6 +313,9 @@ fn wave_crossing_time<S: Space>(world: &World<S>, length: f64) -> f64 {
 /// `(axial strain, force, lateral strain)`.
 pub(crate) fn at_fraction_of_peak(curve: &[CurvePoint], fraction: f64) -> Option<(f64, f64, f64)> {
     let peak = curve.iter().map(|p| p.force).fold(0.0, f64::max);
+    if peak <= 0.0 {
+        return None;
+    }
     let target = fraction * peak;
     let k = curve.iter().position(|p| p.force >= target)?;
     if k == 0 {

@@ -89,12 +89,12 @@ fn run<S: Space>(
     let mut world = specimen.world.clone();
     let contact = frictionless(&world);
     let area = cross_section(specimen.shape, S::DIM);
-    let platens = Platens::add(&mut world, 0.0)?;
+    let mut platens = Platens::add(&mut world, 0.0)?;
     let speed = 5.0 * options.strain_rate * platens.height;
     let mut walls = vec![];
     for n in lateral_normals::<S>(specimen.shape) {
         let wall = touching_wall(&world, n, contact)?;
-        let width = face_width::<S>(specimen.shape, wall.point.norm());
+        let width = face_width::<S>(specimen.shape, n, wall.point.norm());
         walls.push(Confinement {
             wall: world.add_wall(wall),
             width,
@@ -103,6 +103,8 @@ fn run<S: Space>(
     let start = world.steps();
     let breaks_before = world.breaks().len();
     hydrostatic(&mut world, &platens, &walls, confining, area, speed)?;
+    // Axial strain counts from the confined specimen, as a triaxial cell's deviatoric stage does.
+    platens.height = platens.separation(&world);
     let keep_confined = |w: &mut World<S>, _strain: f64| -> Result<()> {
         let height = platens.separation(w);
         for c in &walls {
@@ -129,14 +131,21 @@ fn run<S: Space>(
     })
 }
 
-/// Width of a lateral face: a facet of the polygon that stands in for the cylinder, at distance `distance` from
-/// the axis; the depth of a prism; unit thickness in 2D.
-fn face_width<S: Space>(shape: SpecimenShape, distance: f64) -> f64 {
+/// Width of the lateral face with inward normal `normal`: a facet of the polygon that stands in for the
+/// cylinder, at distance `distance` from the axis; the other side of a prism; unit thickness in 2D.
+fn face_width<S: Space>(shape: SpecimenShape, normal: S::V, distance: f64) -> f64 {
     match shape {
         SpecimenShape::Cylinder { .. } => {
             2.0 * distance * (std::f64::consts::PI / FACETS as f64).tan()
         }
-        SpecimenShape::Prism { width, depth, .. } if S::DIM == 3 => 0.5 * (width + depth),
+        // A face normal to x spans the depth, one normal to y the width.
+        SpecimenShape::Prism { width, depth, .. } if S::DIM == 3 => {
+            if normal.get(0).abs() > 0.5 {
+                depth
+            } else {
+                width
+            }
+        }
         _ => 1.0,
     }
 }

@@ -1,0 +1,37 @@
+//! A scene's very first step already limits the timestep by how far the fastest ball may travel: two balls
+//! closing fast from outside each other's skin must meet in a resolved collision, not jump into each other.
+
+use rockdem::{BallSpec, LinearParams, Settings, Vec3, World, D3};
+
+#[test]
+fn fast_balls_collide_cleanly_from_the_first_step() {
+    let settings = Settings::<D3> {
+        linear: LinearParams::new(1e8, 1.0, 0.0),
+        ..Default::default()
+    };
+    let mut w = World::new(settings).unwrap();
+    let r = 0.01;
+    let a = w
+        .add_ball(BallSpec::new(Vec3([-0.0175, 0.0, 0.0]), r, 2650.0))
+        .unwrap();
+    let b = w
+        .add_ball(BallSpec::new(Vec3([0.0175, 0.0, 0.0]), r, 2650.0))
+        .unwrap();
+    w.set_velocity(a, Vec3([10.0, 0.0, 0.0])).unwrap();
+    w.set_velocity(b, Vec3([-10.0, 0.0, 0.0])).unwrap();
+    // Without the travel limit the first step would be max_dt = 1 ms: 1 cm per ball, an overlap of half a radius.
+    w.cycle(1).unwrap();
+    let x = &w.balls().position;
+    assert!(
+        x[1].0[0] - x[0].0[0] > 2.0 * r,
+        "the first step jumped the balls into each other"
+    );
+    w.cycle_until(0.01).unwrap();
+    let v = &w.balls().velocity;
+    // Frictionless, undamped, head-on: equal balls swap velocities. At the automatic timestep a contact lasts
+    // about three steps (pi sqrt(m / 2k) over 0.8 sqrt(m / k)), which leapfrog resolves to a few percent.
+    assert!(
+        (v[0].0[0] + 10.0).abs() < 0.5 && (v[1].0[0] - 10.0).abs() < 0.5,
+        "velocities {v:?}"
+    );
+}
