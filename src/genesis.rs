@@ -543,12 +543,17 @@ fn install_isotropic_stress<S: Space>(
             1.0 + 0.5 * (stress - now) / modulus
         };
         let ids = world.balls().id.clone();
-        for id in ids {
-            let i = world.balls().index_of(id)?;
-            let r = world.balls().radius[i];
-            world.set_radius(id, r * factor)?;
-        }
+        grow(world, &ids, factor)?;
         world.cycle(200)?;
+    }
+    Ok(())
+}
+
+/// Scales the radii of the balls `ids` by `factor`.
+fn grow<S: Space>(world: &mut World<S>, ids: &[u64], factor: f64) -> Result<()> {
+    for &id in ids {
+        let r = world.balls().radius[world.balls().index_of(id)?];
+        world.set_radius(id, r * factor)?;
     }
     Ok(())
 }
@@ -570,12 +575,8 @@ fn eliminate_floaters<S: Space>(world: &mut World<S>) -> Result<(usize, usize)> 
         if loose.is_empty() {
             break;
         }
-        for id in loose {
-            let i = world.balls().index_of(id)?;
-            let r = world.balls().radius[i];
-            world.set_radius(id, r * FLOATER_GROWTH)?;
-            grown.insert(id);
-        }
+        grow(world, &loose, FLOATER_GROWTH)?;
+        grown.extend(loose);
         world.cycle(100)?;
     }
     let mut removed = 0;
