@@ -1,7 +1,8 @@
 //! rockdem: an embeddable discrete-element kernel for jointed rock.
 //!
 //! Rigid disks (2D) or spheres (3D) advance by explicit time stepping under PFC-style contact models: linear
-//! contacts with Coulomb friction and parallel bonds that break in tension or shear. One generic kernel,
+//! contacts with Coulomb friction, parallel bonds that break in tension or shear, and smooth joints (SJCM and the
+//! stress-stiffening MSJCM) assigned by the regular rule or by Joint Sides Checking ([`joint`]). One generic kernel,
 //! [`World<S>`](world::World), serves both dimensions through the [`Space`](space::Space) trait. The physics
 //! follows Potyondy & Cundall (2004) and the Itasca PFC manuals; `shared/design/physics.md` states the laws.
 
@@ -12,6 +13,7 @@ pub mod ffi;
 pub mod fit;
 pub mod genesis;
 pub mod grid;
+pub mod joint;
 pub mod lab;
 pub mod micro;
 pub mod rng;
@@ -24,7 +26,9 @@ pub mod world;
 pub use ball::{BallSpec, Balls, Fixity};
 pub use contact::linear::LinearParams;
 pub use contact::parallel_bond::{BondParams, BreakMode, Strength};
+pub use contact::smooth_joint::{ClosureUpdate, JointBond, JointParams};
 pub use error::{Error, Result};
+pub use joint::{Joint, JointRule};
 pub use space::{Space, Vec2, Vec3, Vector, D2, D3};
-pub use wall::{Wall, WallMotion};
-pub use world::{BondBreak, ContactReport, Settings, StageTimes, World};
+pub use wall::{Patch, Wall, WallMotion};
+pub use world::{BondBreak, ContactReport, JointContactReport, Settings, StageTimes, World};

@@ -2,7 +2,10 @@
 //! into, with the linear contact law, and either moves at a prescribed velocity or is servo-controlled to hold
 //! a normal stress.
 
-use crate::contact::linear::LinearParams;
+use rayon::prelude::*;
+
+use crate::contact::linear::{Kinematics, LinearParams};
+use crate::contact::{BallView, ContactOut, WallContacts, GRAIN};
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::space::{Space, Vector};
 
@@ -21,13 +24,25 @@ pub enum WallMotion {
     },
 }
 
+/// Where on its plane a wall touches balls, measured from its `point`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Patch<V> {
+    /// All of it.
+    Plane,
+    /// A disk (3D) or segment (2D) of this radius.
+    Disk(f64),
+    /// The plane within this half-width of `point` along each coordinate axis: a rectangle on an axis-aligned
+    /// wall, as the halves of a shear box need.
+    Box(V),
+}
+
 #[derive(Clone, Debug)]
 pub struct Wall<S: Space> {
     pub point: S::V,
     /// Unit normal, pointing to the side where the balls are.
     pub normal: S::V,
-    /// Radius of the patch around `point` that contacts balls (a disk in 3D, a segment in 2D); `None` is infinite.
-    pub extent: Option<f64>,
+    /// The part of the plane that contacts balls.
+    pub patch: Patch<S::V>,
     pub velocity: S::V,
     pub motion: WallMotion,
     pub contact: LinearParams,
@@ -51,7 +66,7 @@ impl<S: Space> Wall<S> {
         Ok(Wall {
             point,
             normal: normal * (1.0 / len),
-            extent: None,
+            patch: Patch::Plane,
             velocity: S::V::zero(),
             motion: WallMotion::Prescribed,
             contact,
@@ -62,7 +77,16 @@ impl<S: Space> Wall<S> {
     }
 
     pub fn with_extent(mut self, extent: f64) -> Result<Self> {
-        self.extent = Some(positive("wall.extent", extent)?);
+        self.patch = Patch::Disk(positive("wall.extent", extent)?);
+        Ok(self)
+    }
+
+    /// Limits the wall to the box of these half-widths around its point (see [`Patch::Box`]).
+    pub fn with_box(mut self, half_widths: S::V) -> Result<Self> {
+        for k in 0..S::V::LEN {
+            positive("wall.half_widths", half_widths.get(k))?;
+        }
+        self.patch = Patch::Box(half_widths);
         Ok(self)
     }
 
@@ -101,13 +125,15 @@ impl<S: Space> Wall<S> {
     pub(crate) fn distance_within(&self, x: S::V, margin: f64) -> Option<f64> {
         let r = x - self.point;
         let s = r.dot(self.normal);
-        if let Some(e) = self.extent {
-            let tangential = r - self.normal * s;
-            if tangential.norm2() > (e + margin) * (e + margin) {
-                return None;
+        let tangential = r - self.normal * s;
+        let on_patch = match self.patch {
+            Patch::Plane => true,
+            Patch::Disk(e) => tangential.norm2() <= (e + margin) * (e + margin),
+            Patch::Box(half) => {
+                (0..S::V::LEN).all(|k| tangential.get(k).abs() <= half.get(k) + margin)
             }
-        }
-        Some(s)
+        };
+        on_patch.then_some(s)
     }
 
     pub(crate) fn advance(&mut self, dt: f64) {
@@ -132,6 +158,66 @@ impl<S: Space> Wall<S> {
                 max_speed
             };
             self.velocity = tangential + self.normal * speed.clamp(-max_speed, max_speed);
+        }
+    }
+}
+
+/// Ball-wall contacts under each wall's linear law (the ball is side 1, the wall side 2); returns the first
+/// contact overlapping by more than the ball's radius, with the overlap.
+pub(crate) fn wall_pass<S: Space>(
+    view: &BallView<S>,
+    walls: &[Wall<S>],
+    c: &mut WallContacts<S>,
+    dt: f64,
+) -> Option<(usize, f64)> {
+    let (balls, wall_of, cur) = (&c.ball, &c.wall, &c.state.cur);
+    c.state
+        .nxt
+        .par_iter_mut()
+        .zip(c.out.nxt.par_iter_mut())
+        .enumerate()
+        .with_min_len(GRAIN)
+        .filter_map(|(k, (state, out))| {
+            let (b, w) = (balls[k] as usize, &walls[wall_of[k] as usize]);
+            let (x, r) = (view.position[b], view.radius[b]);
+            let normal = -w.normal;
+            let gap = w.distance(x).map_or(f64::INFINITY, |s| s - r);
+            let point = x + normal * (r + 0.5 * gap.min(r));
+            let surface = view.velocity[b] + S::spin_cross(view.spin[b], point - x);
+            let law = w.contact.law::<S>(r, r, view.mass[b]);
+            let kin = Kinematics {
+                normal,
+                gap,
+                relative_velocity: w.velocity - surface,
+                mean_spin: S::A::zero(),
+            };
+            let (s, force) = law.update(&cur[k], &kin, dt);
+            *state = s;
+            *out = ContactOut {
+                force,
+                point,
+                couple: S::A::zero(),
+                kt: law.stiffness(),
+                ks: law.ks,
+                kr: 0.0,
+            };
+            (-gap > r).then_some((k, -gap))
+        })
+        .min_by(|a, b| a.0.cmp(&b.0))
+}
+
+/// The force balls put on each wall is the negative of what the wall puts on them, summed in contact order.
+pub(crate) fn sum_wall_forces<S: Space>(walls: &mut [Wall<S>], c: &WallContacts<S>) {
+    for w in walls.iter_mut() {
+        w.force = S::V::zero();
+        w.stiffness = 0.0;
+    }
+    for k in 0..c.len() {
+        let w = &mut walls[c.wall[k] as usize];
+        let out = &c.out.nxt[k];
+        w.force += out.force;
+        if c.state.nxt[k].gap < 0.0 {
+            w.stiffness += out.kt - out.ks;
         }
     }
 }

@@ -9,22 +9,20 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::ball::{BallSpec, Balls, Fixity};
-use crate::contact::linear::{Kinematics, LinearParams, LinearState};
+use crate::contact::linear::{LinearPairs, LinearParams, LinearState, TooDeep};
 use crate::contact::parallel_bond::{
-    BondGeometry, BondKinematics, BondParams, BondState, BreakMode, Failure,
+    BondFailure, BondPairs, BondParams, BondState, Bonds, BreakMode,
 };
+use crate::contact::smooth_joint::{JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
-    ball_removed, Adjacency, BallView, ContactOut, PairContacts, Slot, WallContacts,
+    ball_removed, gather, pair_pass, BallSums, BallView, PairContacts, WallContacts, GRAIN,
 };
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::grid::near_pairs;
+use crate::joint::{Joint, JointRule, Joints};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
-use crate::timestep::{ball_critical_dt, min_dt};
-use crate::wall::{Wall, WallMotion};
-
-/// Below this many items a parallel loop is not split further: rayon's overhead would exceed the work.
-const GRAIN: usize = 512;
+use crate::wall::{sum_wall_forces, wall_pass, Wall, WallMotion};
 
 #[derive(Clone, Debug)]
 pub struct Settings<S: Space> {
@@ -91,6 +89,8 @@ pub struct BondBreak<S: Space> {
     /// Bond stresses at failure (tension positive).
     pub sigma: f64,
     pub tau: f64,
+    /// A bonded smooth joint's bond, not a parallel bond.
+    pub on_joint: bool,
 }
 
 /// A contact as a host reads it.
@@ -100,6 +100,23 @@ pub struct ContactReport<S: Space> {
     /// Force on the second ball.
     pub force: S::V,
     pub point: S::V,
+}
+
+/// A smooth-joint contact as a host reads it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointContactReport<S: Space> {
+    pub contact: ContactReport<S>,
+    pub joint: usize,
+    /// The contact's joint area [m^2] (2D: per unit thickness).
+    pub area: f64,
+    /// Compression positive [Pa].
+    pub normal_stress: f64,
+    pub shear_force: S::V,
+    /// Closure along the joint normal since the balls first touched, dilation included [m].
+    pub closure: f64,
+    /// The balls have touched (a listed pair that has not yet carries nothing).
+    pub engaged: bool,
+    pub bonded: bool,
 }
 
 /// Wall-clock time spent in each stage of the cycle, summed over all steps.
@@ -112,15 +129,6 @@ pub struct StageTimes {
     pub forces: Duration,
     pub gather: Duration,
     pub servo: Duration,
-}
-
-#[derive(Clone, Debug, Default)]
-struct Bonds<S: Space> {
-    contacts: PairContacts<BondState<S>, S>,
-    geometry: Vec<BondGeometry>,
-    intact: Vec<bool>,
-    params: Option<BondParams>,
-    rng: Option<Rng>,
 }
 
 /// The next step's ball state, written by the stages and swapped in on success.
@@ -146,6 +154,7 @@ impl<S: Space> Scratch<S> {
 /// Neighbour lists built in this step, adopted only if the step succeeds.
 struct Lists<S: Space> {
     linear: PairContacts<LinearState<S>, S>,
+    joints: PairContacts<SmoothJointState<S>, S>,
     walls: WallContacts<S>,
     reference: Vec<S::V>,
 }
@@ -157,6 +166,7 @@ pub struct World<S: Space> {
     linear: PairContacts<LinearState<S>, S>,
     wall_contacts: WallContacts<S>,
     bonds: Bonds<S>,
+    joints: Joints<S>,
     /// Positions at the last neighbour-list build.
     reference: Vec<S::V>,
     skin: f64,
@@ -184,6 +194,7 @@ impl<S: Space> Clone for World<S> {
             linear: self.linear.clone(),
             wall_contacts: self.wall_contacts.clone(),
             bonds: self.bonds.clone(),
+            joints: self.joints.clone(),
             reference: self.reference.clone(),
             skin: self.skin,
             scratch: self.scratch.clone(),
@@ -216,6 +227,7 @@ impl<S: Space> World<S> {
             linear: PairContacts::default(),
             wall_contacts: WallContacts::default(),
             bonds: Bonds::default(),
+            joints: Joints::default(),
             reference: vec![],
             skin: 0.0,
             scratch: Scratch::default(),
@@ -275,10 +287,8 @@ impl<S: Space> World<S> {
         let (n, map) = (self.balls.len(), ball_removed(to, from));
         self.linear.remap(n, &map, true);
         self.wall_contacts.remap(n, |(b, w)| Some((map(b)?, w)));
-        let b = &mut self.bonds;
-        let kept = b.contacts.remap(n, &map, false);
-        b.geometry = kept.iter().map(|&k| b.geometry[k]).collect();
-        b.intact = kept.iter().map(|&k| b.intact[k]).collect();
+        self.bonds.remap(n, &map);
+        self.joints.remove_ball(n, to, &map);
         self.reference.clear();
         self.stale = true;
         Ok(())
@@ -415,12 +425,15 @@ impl<S: Space> World<S> {
         non_negative("gap_tolerance", gap_tolerance)?;
         let candidates = near_pairs::<S>(&self.balls.position, &self.balls.radius, gap_tolerance);
         let existing: HashSet<(u32, u32)> = self.bonds.contacts.pairs.iter().copied().collect();
+        let x = &self.balls.position;
+        // A pair across a joint is the joint's: a bonded joint glues it, a parallel bond may not.
         let new: Vec<(u32, u32)> = candidates
             .into_iter()
             .filter(|p| !existing.contains(p))
+            .filter(|&(i, j)| self.joints.assign(i as usize, j as usize, x).is_none())
             .collect();
-        for &(i, j) in &new {
-            self.bond_indices(i, j)?;
+        for &p in &new {
+            self.bonds.install(p, x, &self.balls.radius)?;
         }
         self.finish_bonds();
         Ok(new.len())
@@ -445,59 +458,25 @@ impl<S: Space> World<S> {
                 format!("balls {a} and {b} are already bonded"),
             ));
         }
-        self.bond_indices(pair.0, pair.1)?;
+        self.bonds
+            .install(pair, &self.balls.position, &self.balls.radius)?;
         self.finish_bonds();
         Ok(())
     }
 
-    fn bond_indices(&mut self, i: u32, j: u32) -> Result<()> {
-        let b = &mut self.bonds;
-        let (Some(params), Some(rng)) = (b.params, b.rng.as_mut()) else {
-            return Err(Error::invalid(
-                "bond.params",
-                "set the parallel-bond parameters before installing bonds",
-            ));
-        };
-        let (ri, rj) = (self.balls.radius[i as usize], self.balls.radius[j as usize]);
-        b.geometry.push(params.install::<S>(ri, rj, rng));
-        let d = self.balls.position[j as usize] - self.balls.position[i as usize];
-        let normal = d * (1.0 / d.norm().max(f64::MIN_POSITIVE));
-        let slot = Slot {
-            state: BondState {
-                normal,
-                ..Default::default()
-            },
-            out: ContactOut::default(),
-        };
-        b.contacts.pairs.push((i, j));
-        b.contacts.cur.push(slot);
-        b.contacts.nxt.push(slot);
-        b.intact.push(true);
-        Ok(())
-    }
-
     fn finish_bonds(&mut self) {
-        self.bonds.contacts.adjacency =
-            Adjacency::from_pairs(self.balls.len(), &self.bonds.contacts.pairs);
+        self.bonds.contacts.index(self.balls.len());
         self.stale = true;
     }
 
     /// Zeroes the force and moment carried by every bond and the shear force of every linear contact, so a
     /// freshly bonded sample starts free of locked-in bond stress.
     pub fn reset_contact_forces(&mut self) {
-        for s in self.bonds.contacts.cur.iter_mut() {
-            s.state = BondState {
-                normal: s.state.normal,
-                ..Default::default()
-            };
-        }
-        for s in self
-            .linear
-            .cur
-            .iter_mut()
-            .chain(self.wall_contacts.cur.iter_mut())
-        {
-            s.state.shear_force = S::V::zero();
+        self.bonds.contacts.relax();
+        self.linear.relax();
+        self.joints.contacts.relax();
+        for s in self.wall_contacts.state.cur.iter_mut() {
+            *s = crate::contact::ContactState::relaxed(*s);
         }
         self.stale = true;
     }
@@ -535,78 +514,186 @@ impl<S: Space> World<S> {
 
     /// Ball-ball linear contacts that are touching.
     pub fn contacts(&self) -> impl Iterator<Item = ContactReport<S>> + '_ {
-        self.linear
-            .pairs
-            .iter()
-            .zip(&self.linear.cur)
-            .filter(|(_, s)| s.state.gap < 0.0)
-            .map(|(&(i, j), s)| ContactReport {
-                balls: (self.balls.id[i as usize], self.balls.id[j as usize]),
-                force: s.out.force,
-                point: s.out.point,
-            })
+        let l = &self.linear;
+        (0..l.len())
+            .filter(|&k| l.state.cur[k].gap < 0.0)
+            .map(|k| self.report(l.pairs[k], &l.out.cur[k]))
+    }
+
+    fn report(&self, (i, j): (u32, u32), out: &crate::contact::ContactOut<S>) -> ContactReport<S> {
+        ContactReport {
+            balls: (self.balls.id[i as usize], self.balls.id[j as usize]),
+            force: out.force,
+            point: out.point,
+        }
     }
 
     pub fn wall_contact_count(&self) -> usize {
         self.wall_contacts
+            .state
             .cur
             .iter()
-            .filter(|s| s.state.gap < 0.0)
+            .filter(|s| s.gap < 0.0)
             .count()
     }
 
     pub fn contact_count(&self) -> usize {
-        self.linear.cur.iter().filter(|s| s.state.gap < 0.0).count()
+        self.linear.state.cur.iter().filter(|s| s.gap < 0.0).count()
     }
 
     /// Intact bonds with their force on the second ball.
     pub fn bonds(&self) -> impl Iterator<Item = (ContactReport<S>, BondState<S>)> + '_ {
-        let b = &self.bonds;
-        b.contacts
-            .pairs
-            .iter()
-            .zip(&b.contacts.cur)
-            .zip(&b.intact)
-            .filter(|(_, &ok)| ok)
-            .map(|((&(i, j), s), _)| {
-                let report = ContactReport {
-                    balls: (self.balls.id[i as usize], self.balls.id[j as usize]),
-                    force: s.out.force,
-                    point: s.out.point,
-                };
-                (report, s.state)
-            })
+        let c = &self.bonds.contacts;
+        (0..c.len())
+            .filter(|&k| self.bonds.intact[k])
+            .map(|k| (self.report(c.pairs[k], &c.out.cur[k]), c.state.cur[k]))
     }
 
     pub fn bond_count(&self) -> usize {
-        self.bonds.intact.iter().filter(|&&ok| ok).count()
+        self.bonds.intact_count()
+    }
+
+    // ---- joints ---------------------------------------------------------------------------------------
+
+    /// Chooses the rule that decides which contacts are smooth joints; only before the first joint, since
+    /// the rule has already decided the contacts of an installed joint.
+    pub fn set_joint_rule(&mut self, rule: JointRule) -> Result<()> {
+        if !self.joints.is_empty() {
+            return Err(Error::invalid(
+                "joint.rule",
+                "set the rule before adding the first joint",
+            ));
+        }
+        self.joints.rule = rule;
+        Ok(())
+    }
+
+    pub fn joint_rule(&self) -> JointRule {
+        self.joints.rule
+    }
+
+    pub fn joints(&self) -> &[Joint<S>] {
+        &self.joints.planes
+    }
+
+    /// Installs a joint: marks the balls by side (for JSC) and turns every listed contact and intact bond that
+    /// the rule gives the joint into a smooth joint, starting free of stress; bonds it replaces are retired
+    /// without a break (a bonded joint glues their pairs instead). Returns the joint's index. A joint that
+    /// misses the specimen is refused and nothing changes.
+    pub fn add_joint(&mut self, joint: Joint<S>) -> Result<usize> {
+        if self.stale {
+            self.in_pool(|w| w.refresh())?;
+        }
+        let (x, r) = (&self.balls.position, &self.balls.radius);
+        let k = self.joints.add(joint, x, r)? as usize;
+        let bonded: std::collections::HashMap<(u32, u32), usize> = (0..self.bonds.contacts.len())
+            .filter(|&b| self.bonds.intact[b])
+            .map(|b| (self.bonds.contacts.pairs[b], b))
+            .collect();
+        let mut candidates: Vec<(u32, u32)> = self.linear.pairs.clone();
+        candidates.extend(bonded.keys().copied());
+        candidates.sort_unstable();
+        candidates.dedup();
+        let mut taken = vec![];
+        for p in candidates {
+            let (i, j) = (p.0 as usize, p.1 as usize);
+            let Some(a) = self.joints.assign_to(k, i, j, x) else {
+                continue;
+            };
+            let gap = (x[j] - x[i]).norm() - r[i] - r[j];
+            let bond = bonded.get(&p).copied();
+            taken.push((
+                p,
+                self.joints
+                    .contact(&a, gap <= 0.0 || bond.is_some(), bond.is_some()),
+            ));
+            if let Some(b) = bond {
+                self.bonds.retire(b);
+            }
+        }
+        let n = self.balls.len();
+        let taken_pairs: HashSet<(u32, u32)> = taken.iter().map(|t| t.0).collect();
+        let rest = self
+            .linear
+            .pairs
+            .iter()
+            .copied()
+            .filter(|p| !taken_pairs.contains(p))
+            .collect();
+        self.linear = self
+            .linear
+            .rebuilt(n, rest, |_, _| LinearState::untouched());
+        let old = &self.joints.contacts;
+        taken.extend((0..old.len()).map(|c| (old.pairs[c], old.state.cur[c])));
+        taken.sort_by_key(|t| t.0);
+        let mut contacts = PairContacts::default();
+        for (p, state) in taken {
+            contacts.push(p, state);
+        }
+        contacts.index(n);
+        self.joints.contacts = contacts;
+        self.stale = true;
+        Ok(k)
+    }
+
+    /// Smooth-joint contacts, touching or not.
+    pub fn joint_contacts(&self) -> impl Iterator<Item = JointContactReport<S>> + '_ {
+        let c = &self.joints.contacts;
+        (0..c.len()).map(move |k| {
+            let s = &c.state.cur[k];
+            let (i, j) = c.pairs[k];
+            let p = &self.joints.params[s.joint as usize];
+            let r = self.balls.radius[i as usize].min(self.balls.radius[j as usize]);
+            let area = S::bond_section(p.radius_multiplier * r).area;
+            JointContactReport {
+                contact: self.report(c.pairs[k], &c.out.cur[k]),
+                joint: s.joint as usize,
+                area,
+                normal_stress: s.normal_force / area,
+                shear_force: s.shear_force,
+                closure: s.closure,
+                engaged: s.engaged,
+                bonded: s.bonded,
+            }
+        })
+    }
+
+    pub fn joint_contact_count(&self) -> usize {
+        self.joints.contacts.len()
     }
 
     pub fn kinetic_energy(&self) -> f64 {
         self.balls.kinetic_energy()
     }
 
-    /// Touching contacts of each ball (ball-ball, intact bonds, walls), by ball index.
+    /// Touching contacts of each ball (ball-ball, intact bonds, loaded smooth joints, walls), by ball index.
     pub fn contacts_per_ball(&self) -> Vec<u32> {
         let mut count = vec![0u32; self.balls.len()];
-        let touching = self
-            .linear
-            .pairs
-            .iter()
-            .zip(&self.linear.cur)
-            .filter(|(_, s)| s.state.gap < 0.0);
-        let bonded: HashSet<(u32, u32)> =
-            (self.bonds.contacts.pairs.iter().zip(&self.bonds.intact))
-                .filter(|(_, &ok)| ok)
-                .map(|(p, _)| *p)
-                .collect();
-        let linear_only = touching.map(|(p, _)| *p).filter(|p| !bonded.contains(p));
-        for (i, j) in linear_only.chain(bonded.iter().copied()) {
-            count[i as usize] += 1;
-            count[j as usize] += 1;
+        let c = &self.bonds.contacts;
+        let bonded: HashSet<(u32, u32)> = (0..c.len())
+            .filter(|&k| self.bonds.intact[k])
+            .map(|k| c.pairs[k])
+            .collect();
+        let l = &self.linear;
+        let linear_only = (0..l.len())
+            .filter(|&k| l.state.cur[k].gap < 0.0)
+            .map(|k| l.pairs[k])
+            .filter(|p| !bonded.contains(p));
+        let j = &self.joints.contacts;
+        let joints = (0..j.len())
+            .filter(|&k| j.state.cur[k].normal_force != 0.0)
+            .map(|k| j.pairs[k]);
+        for (a, b) in linear_only.chain(bonded.iter().copied()).chain(joints) {
+            count[a as usize] += 1;
+            count[b as usize] += 1;
         }
-        for (b, s) in self.wall_contacts.ball.iter().zip(&self.wall_contacts.cur) {
-            if s.state.gap < 0.0 {
+        for (b, s) in self
+            .wall_contacts
+            .ball
+            .iter()
+            .zip(&self.wall_contacts.state.cur)
+        {
+            if s.gap < 0.0 {
                 count[*b as usize] += 1;
             }
         }
@@ -623,28 +710,30 @@ impl<S: Space> World<S> {
             .map(|&i| (b.force[i] + b.external_force[i] + self.settings.gravity * b.mass[i]).norm())
             .sum::<f64>()
             / free.len().max(1) as f64;
-        let forces = self
-            .linear
-            .cur
-            .iter()
-            .filter(|s| s.state.gap < 0.0)
-            .map(|s| s.out.force.norm());
-        let walls = self
-            .wall_contacts
-            .cur
-            .iter()
-            .filter(|s| s.state.gap < 0.0)
-            .map(|s| s.out.force.norm());
-        let bonds = self
+        let touching = |states: &[LinearState<S>], outs: &[crate::contact::ContactOut<S>]| {
+            let touching: Vec<f64> = states
+                .iter()
+                .zip(outs)
+                .filter(|(s, _)| s.gap < 0.0)
+                .map(|(_, o)| o.force.norm())
+                .collect();
+            touching
+        };
+        let forces = touching(&self.linear.state.cur, &self.linear.out.cur);
+        let walls = touching(&self.wall_contacts.state.cur, &self.wall_contacts.out.cur);
+        let carrying = self
             .bonds
             .contacts
+            .out
             .cur
             .iter()
-            .map(|s| s.out.force.norm())
+            .chain(&self.joints.contacts.out.cur)
+            .map(|o| o.force.norm())
             .filter(|&f| f > 0.0);
         let (sum, n) = forces
+            .into_iter()
             .chain(walls)
-            .chain(bonds)
+            .chain(carrying)
             .fold((0.0, 0usize), |(s, n), f| (s + f, n + 1));
         if n == 0 || sum == 0.0 {
             return if unbalanced == 0.0 {
@@ -794,7 +883,7 @@ impl<S: Space> World<S> {
         let mut lists = rebuild.then(|| self.build_lists());
         self.times.detection += clock.elapsed();
 
-        // 5. Force-displacement, then the per-ball sums.
+        // 5. Force-displacement, every model over its list, then the per-ball sums.
         let clock = Instant::now();
         let view = BallView {
             position: &self.scratch.position,
@@ -803,26 +892,23 @@ impl<S: Space> World<S> {
             radius: &self.balls.radius,
             mass: &self.balls.mass,
         };
-        let (linear, wall_contacts) = match lists.as_mut() {
-            Some(l) => (&mut l.linear, &mut l.walls),
-            None => (&mut self.linear, &mut self.wall_contacts),
+        let (linear, joint_contacts, wall_contacts) = match lists.as_mut() {
+            Some(l) => (&mut l.linear, &mut l.joints, &mut l.walls),
+            None => (
+                &mut self.linear,
+                &mut self.joints.contacts,
+                &mut self.wall_contacts,
+            ),
         };
-        let fault = linear_pass(&view, linear, &self.settings.linear, dt)
-            .map(|k| {
-                (
-                    linear.pairs[k].0,
-                    linear.pairs[k].1,
-                    -linear.nxt[k].state.gap,
-                )
-            })
+        let linear_model = LinearPairs {
+            params: &self.settings.linear,
+        };
+        let fault = pair_pass(&view, linear, &linear_model, dt)
+            .first()
+            .map(|&(k, TooDeep { overlap })| (linear.pairs[k].0, linear.pairs[k].1, overlap))
             .or_else(|| {
-                wall_pass(&view, &self.walls, wall_contacts, dt).map(|k| {
-                    (
-                        wall_contacts.ball[k],
-                        u32::MAX,
-                        -wall_contacts.nxt[k].state.gap,
-                    )
-                })
+                wall_pass(&view, &self.walls, wall_contacts, dt)
+                    .map(|(k, overlap)| (wall_contacts.ball[k], u32::MAX, overlap))
             });
         if let Some((i, j, overlap)) = fault {
             self.walls = walls_before;
@@ -839,18 +925,54 @@ impl<S: Space> World<S> {
             };
             return Err(Error::Unstable { step, what });
         }
-        let failures = bond_pass(&view, &mut self.bonds, dt);
+        let bond_model = BondPairs {
+            geometry: &self.bonds.geometry,
+            intact: &self.bonds.intact,
+        };
+        let failures = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt);
+        let joint_model = JointPairs {
+            params: &self.joints.params,
+        };
+        let joint_events = pair_pass(&view, joint_contacts, &joint_model, dt);
+        let mut joint_breaks = Vec::new();
+        for (k, event) in joint_events {
+            match event {
+                JointEvent::Broke(b) => joint_breaks.push((joint_contacts.pairs[k], b)),
+                JointEvent::Overflow { closure } => {
+                    self.walls = walls_before;
+                    let (i, j) = joint_contacts.pairs[k];
+                    let what = format!(
+                        "smooth joint between balls {} and {}: the closure {closure:e} m takes the \
+                         exponential normal law beyond floating point",
+                        self.balls.id[i as usize], self.balls.id[j as usize]
+                    );
+                    return Err(Error::Unstable { step, what });
+                }
+            }
+        }
         self.times.forces += clock.elapsed();
 
         let clock = Instant::now();
-        let (critical, limiting, bad) = gather(
+        let outputs: Vec<_> = [
+            linear.outputs(),
+            self.bonds.contacts.outputs(),
+            joint_contacts.outputs(),
+        ]
+        .into_iter()
+        .filter(|o| !o.is_empty())
+        .collect();
+        let sums = BallSums {
+            force: &mut self.scratch.force,
+            moment: &mut self.scratch.moment,
+        };
+        let g = gather(
             &self.balls,
-            linear,
+            &self.scratch.position,
+            &outputs,
             wall_contacts,
-            &self.bonds,
-            &mut self.scratch,
+            sums,
         );
-        if let Some(i) = bad {
+        if let Some(i) = g.bad {
             self.walls = walls_before;
             return Err(self.ball_fault(step, i, "contact force is no longer finite"));
         }
@@ -869,21 +991,18 @@ impl<S: Space> World<S> {
         self.times.servo += clock.elapsed();
 
         // Commit.
-        for (k, failure, point) in failures {
-            let (i, j) = self.bonds.contacts.pairs[k];
+        let time = self.time + dt;
+        for (k, BondFailure { failure, point }) in failures {
+            let pair = self.bonds.contacts.pairs[k];
             self.bonds.intact[k] = false;
-            self.breaks.push(BondBreak {
-                step,
-                time: self.time + dt,
-                position: point,
-                mode: failure.mode,
-                balls: (self.balls.id[i as usize], self.balls.id[j as usize]),
-                sigma: failure.sigma,
-                tau: failure.tau,
-            });
+            self.log_break(step, time, pair, failure, point, false);
+        }
+        for (pair, BondFailure { failure, point }) in joint_breaks {
+            self.log_break(step, time, pair, failure, point, true);
         }
         if let Some(l) = lists {
             self.linear = l.linear;
+            self.joints.contacts = l.joints;
             self.wall_contacts = l.walls;
             self.reference = l.reference;
             for w in &mut self.walls {
@@ -891,6 +1010,7 @@ impl<S: Space> World<S> {
             }
         }
         self.linear.commit();
+        self.joints.contacts.commit();
         self.wall_contacts.commit();
         self.bonds.contacts.commit();
         let b = &mut self.balls;
@@ -900,10 +1020,31 @@ impl<S: Space> World<S> {
         std::mem::swap(&mut b.spin, &mut s.spin);
         std::mem::swap(&mut b.force, &mut s.force);
         std::mem::swap(&mut b.moment, &mut s.moment);
-        self.critical_dt = critical;
-        self.limiting_ball = limiting;
+        self.critical_dt = g.critical_dt;
+        self.limiting_ball = g.limiting_ball;
         self.max_speed = speed;
         Ok(())
+    }
+
+    fn log_break(
+        &mut self,
+        step: u64,
+        time: f64,
+        (i, j): (u32, u32),
+        failure: crate::contact::parallel_bond::Failure,
+        position: S::V,
+        on_joint: bool,
+    ) {
+        self.breaks.push(BondBreak {
+            step,
+            time,
+            position,
+            mode: failure.mode,
+            balls: (self.balls.id[i as usize], self.balls.id[j as usize]),
+            sigma: failure.sigma,
+            tau: failure.tau,
+            on_joint,
+        });
     }
 
     fn ball_fault(&self, step: u64, i: usize, what: &str) -> Error {
@@ -937,10 +1078,18 @@ impl<S: Space> World<S> {
         let r = &self.balls.radius;
         let n = x.len();
         let pairs = near_pairs::<S>(x, r, self.skin);
-        let linear = self.linear.rebuilt(n, pairs, |_, _| LinearState {
-            gap: f64::INFINITY,
-            ..Default::default()
-        });
+        let (linear_pairs, joint_pairs) = self.split_by_model(pairs);
+        let linear = self
+            .linear
+            .rebuilt(n, linear_pairs, |_, _| LinearState::untouched());
+        let joints =
+            self.joints
+                .contacts
+                .rebuilt(n, joint_pairs.iter().map(|p| p.0).collect(), |i, j| {
+                    joint_pairs
+                        .binary_search_by_key(&(i, j), |p| p.0)
+                        .map_or_else(|_| SmoothJointState::default(), |k| joint_pairs[k].1)
+                });
         let mut wall_pairs = vec![];
         for i in 0..n {
             for (k, w) in self.walls.iter().enumerate() {
@@ -954,9 +1103,44 @@ impl<S: Space> World<S> {
         let walls = self.wall_contacts.rebuilt(n, wall_pairs);
         Lists {
             linear,
+            joints,
             walls,
             reference: x.clone(),
         }
+    }
+
+    /// Stage 4's model assignment: a listed pair keeps its model; only a new pair goes through the joint rule
+    /// (with its new state), and a scene without joints skips it.
+    #[allow(clippy::type_complexity)]
+    fn split_by_model(
+        &self,
+        pairs: Vec<(u32, u32)>,
+    ) -> (Vec<(u32, u32)>, Vec<((u32, u32), SmoothJointState<S>)>) {
+        if self.joints.is_empty() {
+            return (pairs, vec![]);
+        }
+        let x = &self.scratch.position;
+        let (old_linear, old_joint) = (&self.linear.pairs, &self.joints.contacts.pairs);
+        let (mut a, mut b) = (0, 0);
+        let (mut linear, mut joint) = (vec![], vec![]);
+        for p in pairs {
+            while a < old_linear.len() && old_linear[a] < p {
+                a += 1;
+            }
+            while b < old_joint.len() && old_joint[b] < p {
+                b += 1;
+            }
+            if a < old_linear.len() && old_linear[a] == p {
+                linear.push(p);
+            } else if b < old_joint.len() && old_joint[b] == p {
+                joint.push((p, self.joints.contacts.state.cur[b]));
+            } else if let Some(s) = self.joints.assign(p.0 as usize, p.1 as usize, x) {
+                joint.push((p, SmoothJointState::new(s.joint, s.normal, false)));
+            } else {
+                linear.push(p);
+            }
+        }
+        (linear, joint)
     }
 }
 
@@ -993,212 +1177,4 @@ fn law_of_motion<S: Space>(
             (!(x.is_finite() && v.is_finite() && w.is_finite())).then_some(i)
         })
         .min()
-}
-
-/// Linear ball-ball contacts; returns the first contact whose overlap exceeds the smaller radius.
-fn linear_pass<S: Space>(
-    view: &BallView<S>,
-    c: &mut PairContacts<LinearState<S>, S>,
-    params: &LinearParams,
-    dt: f64,
-) -> Option<usize> {
-    let (pairs, cur) = (&c.pairs, &c.cur);
-    c.nxt
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(GRAIN)
-        .filter_map(|(k, slot)| {
-            let (i, j) = (pairs[k].0 as usize, pairs[k].1 as usize);
-            let m = view.pair(i, j);
-            let r = view.radius[i].min(view.radius[j]);
-            let law = params.law::<S>(
-                r,
-                view.radius[i] + view.radius[j],
-                view.effective_mass(i, j),
-            );
-            let kin = Kinematics {
-                normal: m.normal,
-                gap: m.gap,
-                relative_velocity: m.relative_velocity,
-                mean_spin: m.mean_spin,
-            };
-            let (state, force) = law.update(&cur[k].state, &kin, dt);
-            let out = ContactOut {
-                force,
-                point: m.point,
-                couple: S::A::zero(),
-                kt: law.stiffness(),
-                ks: law.ks,
-                kr: 0.0,
-            };
-            *slot = Slot { state, out };
-            (-m.gap > r).then_some(k)
-        })
-        .min()
-}
-
-/// Ball-wall contacts (the ball is side 1, the wall side 2); returns the first contact overlapping by more than
-/// the ball's radius.
-fn wall_pass<S: Space>(
-    view: &BallView<S>,
-    walls: &[Wall<S>],
-    c: &mut WallContacts<S>,
-    dt: f64,
-) -> Option<usize> {
-    let (balls, wall_of, cur) = (&c.ball, &c.wall, &c.cur);
-    c.nxt
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(GRAIN)
-        .filter_map(|(k, slot)| {
-            let (b, w) = (balls[k] as usize, &walls[wall_of[k] as usize]);
-            let (x, r) = (view.position[b], view.radius[b]);
-            let normal = -w.normal;
-            let gap = w.distance(x).map_or(f64::INFINITY, |s| s - r);
-            let point = x + normal * (r + 0.5 * gap.min(r));
-            let surface = view.velocity[b] + S::spin_cross(view.spin[b], point - x);
-            let law = w.contact.law::<S>(r, r, view.mass[b]);
-            let kin = Kinematics {
-                normal,
-                gap,
-                relative_velocity: w.velocity - surface,
-                mean_spin: S::A::zero(),
-            };
-            let (state, force) = law.update(&cur[k].state, &kin, dt);
-            let out = ContactOut {
-                force,
-                point,
-                couple: S::A::zero(),
-                kt: law.stiffness(),
-                ks: law.ks,
-                kr: 0.0,
-            };
-            *slot = Slot { state, out };
-            (-gap > r).then_some(k)
-        })
-        .min()
-}
-
-/// Parallel bonds; returns the bonds that failed in this pass, in bond order.
-fn bond_pass<S: Space>(
-    view: &BallView<S>,
-    bonds: &mut Bonds<S>,
-    dt: f64,
-) -> Vec<(usize, Failure, S::V)> {
-    let c = &mut bonds.contacts;
-    let (pairs, cur, geometry, intact) = (&c.pairs, &c.cur, &bonds.geometry, &bonds.intact);
-    c.nxt
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(GRAIN)
-        .filter_map(|(k, slot)| {
-            if !intact[k] {
-                *slot = Slot::default();
-                return None;
-            }
-            let (i, j) = (pairs[k].0 as usize, pairs[k].1 as usize);
-            let m = view.pair(i, j);
-            let kin = BondKinematics {
-                normal: m.normal,
-                relative_velocity: m.relative_velocity,
-                relative_spin: m.relative_spin,
-                mean_spin: m.mean_spin,
-            };
-            let g = &geometry[k];
-            let u = g.update(&cur[k].state, &kin, dt);
-            let (kt, kr) = g.stiffness();
-            let out = ContactOut {
-                force: u.force,
-                point: m.point,
-                couple: u.couple,
-                kt,
-                ks: g.ks * g.section.area,
-                kr,
-            };
-            *slot = Slot {
-                state: u.state,
-                out,
-            };
-            u.failure.map(|f| (k, f, m.point))
-        })
-        .collect()
-}
-
-/// Sums every contact's force and moment onto its balls, each ball reading its own contacts in a fixed order
-/// (no shared accumulation, so the sums do not depend on the thread count). Also returns the critical timestep,
-/// the ball that sets it, and the first ball whose force is not finite.
-fn gather<S: Space>(
-    b: &Balls<S>,
-    linear: &PairContacts<LinearState<S>, S>,
-    walls: &WallContacts<S>,
-    bonds: &Bonds<S>,
-    out: &mut Scratch<S>,
-) -> (f64, usize, Option<usize>) {
-    let x = &out.position;
-    let (dt, limiting, bad) = out
-        .force
-        .par_iter_mut()
-        .zip(out.moment.par_iter_mut())
-        .enumerate()
-        .with_min_len(GRAIN)
-        .map(|(i, (force, moment))| {
-            let (mut f, mut m, mut kt, mut kr) = (S::V::zero(), S::A::zero(), 0.0, 0.0);
-            let r2 = b.radius[i] * b.radius[i];
-            let mut add = |o: &ContactOut<S>, side2: bool| {
-                let (fo, co) = if side2 {
-                    (o.force, o.couple)
-                } else {
-                    (-o.force, -o.couple)
-                };
-                f += fo;
-                m += S::cross(o.point - x[i], fo) + co;
-                kt += o.kt;
-                kr += o.ks * r2 + o.kr;
-            };
-            for &e in linear.adjacency.of(i) {
-                add(&linear.nxt[(e >> 1) as usize].out, e & 1 == 1);
-            }
-            for &e in bonds.contacts.adjacency.of(i) {
-                add(&bonds.contacts.nxt[(e >> 1) as usize].out, e & 1 == 1);
-            }
-            for k in walls.of(i) {
-                add(&walls.nxt[k].out, false);
-            }
-            *force = f;
-            *moment = m;
-            let dt = ball_critical_dt(b.mass[i], b.inertia[i], kt, kr, b.fixity[i]);
-            (
-                dt,
-                i,
-                if f.is_finite() && m.is_finite() {
-                    usize::MAX
-                } else {
-                    i
-                },
-            )
-        })
-        .reduce(
-            || (f64::INFINITY, usize::MAX, usize::MAX),
-            |a, c| {
-                let (dt, i) = min_dt((a.0, a.1), (c.0, c.1));
-                (dt, i, a.2.min(c.2))
-            },
-        );
-    (dt, limiting, (bad != usize::MAX).then_some(bad))
-}
-
-/// The force balls put on each wall is the negative of what the wall puts on them, summed in contact order.
-fn sum_wall_forces<S: Space>(walls: &mut [Wall<S>], c: &WallContacts<S>) {
-    for w in walls.iter_mut() {
-        w.force = S::V::zero();
-        w.stiffness = 0.0;
-    }
-    for k in 0..c.len() {
-        let w = &mut walls[c.wall[k] as usize];
-        let slot = &c.nxt[k];
-        w.force += slot.out.force;
-        if slot.state.gap < 0.0 {
-            w.stiffness += slot.out.kt - slot.out.ks;
-        }
-    }
 }

@@ -2,6 +2,7 @@
 //! friction, optional normal and shear dashpots. Stiffnesses come from the deformability method,
 //! `k_n = E* A / L`, `k_s = k_n / kappa*`.
 
+use super::{BallView, ContactOut, ContactState, PairModel};
 use crate::error::{non_negative, positive, Result};
 use crate::space::{carry_shear, Space, Vector};
 
@@ -69,6 +70,25 @@ pub struct LinearState<S: Space> {
     pub normal: S::V,
     /// Gap of the last step (negative = overlap), to scale the first increment of a new contact.
     pub gap: f64,
+}
+
+impl<S: Space> LinearState<S> {
+    /// A pair not touching yet: its first increment is scaled by the part of the step spent in contact.
+    pub fn untouched() -> Self {
+        LinearState {
+            gap: f64::INFINITY,
+            ..Default::default()
+        }
+    }
+}
+
+impl<S: Space> ContactState for LinearState<S> {
+    fn relaxed(self) -> Self {
+        LinearState {
+            shear_force: S::V::zero(),
+            ..self
+        }
+    }
 }
 
 impl<S: Space> super::Sided for LinearState<S> {
@@ -161,5 +181,58 @@ impl LinearLaw {
     #[inline(always)]
     pub fn stiffness(&self) -> f64 {
         self.kn + self.ks
+    }
+}
+
+/// Linear contacts between balls.
+pub struct LinearPairs<'a> {
+    pub params: &'a LinearParams,
+}
+
+/// A ball-ball contact whose overlap exceeds the smaller radius: the step has gone wrong.
+pub struct TooDeep {
+    pub overlap: f64,
+}
+
+impl<S: Space> PairModel<S> for LinearPairs<'_> {
+    type State = LinearState<S>;
+    type Event = TooDeep;
+
+    #[inline(always)]
+    fn update(
+        &self,
+        _k: usize,
+        (i, j): (usize, usize),
+        balls: &BallView<S>,
+        old: &LinearState<S>,
+        dt: f64,
+    ) -> (LinearState<S>, ContactOut<S>, Option<TooDeep>) {
+        let m = balls.pair(i, j);
+        let r = balls.radius[i].min(balls.radius[j]);
+        let law = self.params.law::<S>(
+            r,
+            balls.radius[i] + balls.radius[j],
+            balls.effective_mass(i, j),
+        );
+        let kin = Kinematics {
+            normal: m.normal,
+            gap: m.gap,
+            relative_velocity: m.relative_velocity,
+            mean_spin: m.mean_spin,
+        };
+        let (state, force) = law.update(old, &kin, dt);
+        let out = ContactOut {
+            force,
+            point: m.point,
+            couple: S::A::zero(),
+            kt: law.stiffness(),
+            ks: law.ks,
+            kr: 0.0,
+        };
+        (
+            state,
+            out,
+            (-m.gap > r).then_some(TooDeep { overlap: -m.gap }),
+        )
     }
 }

@@ -1,13 +1,25 @@
-//! The contact store. Contacts of one model live together in flat arrays (one list per model: linear
-//! ball-ball, linear ball-wall, parallel bonds), so a scene without bonds stores and loops over none. Each
-//! list is double-buffered: a force pass reads `cur` and writes `nxt`, and only a step that succeeds swaps
-//! them, which is what keeps the state before a failed step readable.
+//! The contact store and the contract every contact model keeps. Contacts of one model live together in flat
+//! arrays (one list per model: linear ball-ball, linear ball-wall, parallel bonds, smooth joints), so a scene
+//! without bonds or joints stores and loops over none. State and output are kept apart and both are
+//! double-buffered: a force pass reads `cur` and writes `nxt`, and only a step that succeeds swaps them, which
+//! is what keeps the state before a failed step readable.
+//!
+//! A ball-ball model implements [`PairModel`]: from the pair's motion and its old state it returns the new
+//! state, what the contact puts on its balls ([`ContactOut`]) and an optional event (a bond break, a contact
+//! gone wrong). [`pair_pass`] runs any model over its list; [`gather`] sums every list onto the balls.
 
 pub mod linear;
 pub mod parallel_bond;
+pub mod smooth_joint;
 
+use rayon::prelude::*;
+
+use crate::ball::Balls;
 use crate::space::{Space, Vector};
+use crate::timestep::{ball_critical_dt, min_dt};
 
+/// Below this many items a parallel loop is not split further: rayon's overhead would exceed the work.
+pub const GRAIN: usize = 512;
 /// What a contact contributes to its two balls in one force pass.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactOut<S: Space> {
@@ -24,10 +36,86 @@ pub struct ContactOut<S: Space> {
     pub kr: f64,
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Slot<St, S: Space> {
-    pub state: St,
-    pub out: ContactOut<S>,
+/// A committed array and the one the running step writes; `commit` makes the written one current.
+#[derive(Clone, Debug, Default)]
+pub struct Buffered<T> {
+    pub cur: Vec<T>,
+    pub nxt: Vec<T>,
+}
+
+impl<T: Clone> Buffered<T> {
+    fn new(cur: Vec<T>) -> Self {
+        Buffered {
+            nxt: cur.clone(),
+            cur,
+        }
+    }
+
+    pub fn push(&mut self, value: T) {
+        self.cur.push(value.clone());
+        self.nxt.push(value);
+    }
+
+    pub fn commit(&mut self) {
+        std::mem::swap(&mut self.cur, &mut self.nxt);
+    }
+
+    /// The committed values the step may not have rewritten, copied into the step's array too.
+    pub fn sync(&mut self) {
+        self.nxt.clone_from(&self.cur);
+    }
+
+    fn picked(&self, old: &[usize]) -> Self {
+        Buffered::new(old.iter().map(|&k| self.cur[k].clone()).collect())
+    }
+}
+
+/// How a contact's state is kept between steps.
+pub trait ContactState: Copy + Default + Send + Sync + Sided {
+    /// The state with its locked-in shear (and bond) loads removed, so a freshly bonded sample starts free of
+    /// them; what follows from the geometry alone (a linear contact's normal force) stays.
+    fn relaxed(self) -> Self;
+}
+
+/// One ball-ball contact model, statically dispatched: [`pair_pass`] is generic over it, so the hot loop has
+/// no virtual call. `k` is the contact's index in its list, for models keeping per-contact fixed data.
+pub trait PairModel<S: Space>: Sync {
+    type State: ContactState;
+    /// What the pass reports besides forces.
+    type Event: Send;
+    fn update(
+        &self,
+        k: usize,
+        pair: (usize, usize),
+        balls: &BallView<S>,
+        old: &Self::State,
+        dt: f64,
+    ) -> (Self::State, ContactOut<S>, Option<Self::Event>);
+}
+
+/// Runs `model` over every contact of `list`, writing the step's state and output; returns the events in
+/// contact order (so what is done with them does not depend on the thread count).
+pub fn pair_pass<S: Space, M: PairModel<S>>(
+    balls: &BallView<S>,
+    list: &mut PairContacts<M::State, S>,
+    model: &M,
+    dt: f64,
+) -> Vec<(usize, M::Event)> {
+    let (pairs, cur) = (&list.pairs, &list.state.cur);
+    list.state
+        .nxt
+        .par_iter_mut()
+        .zip(list.out.nxt.par_iter_mut())
+        .enumerate()
+        .with_min_len(GRAIN)
+        .filter_map(|(k, (state, out))| {
+            let pair = (pairs[k].0 as usize, pairs[k].1 as usize);
+            let (s, o, event) = model.update(k, pair, balls, &cur[k], dt);
+            *state = s;
+            *out = o;
+            event.map(|e| (k, e))
+        })
+        .collect()
 }
 
 /// For each ball, the contacts it takes part in, as `contact << 1 | side` with side 1 encoded as 0.
@@ -72,12 +160,12 @@ impl Adjacency {
 #[derive(Clone, Debug, Default)]
 pub struct PairContacts<St, S: Space> {
     pub pairs: Vec<(u32, u32)>,
-    pub cur: Vec<Slot<St, S>>,
-    pub nxt: Vec<Slot<St, S>>,
+    pub state: Buffered<St>,
+    pub out: Buffered<ContactOut<S>>,
     pub adjacency: Adjacency,
 }
 
-impl<St: Copy + Default, S: Space> PairContacts<St, S> {
+impl<St: ContactState, S: Space> PairContacts<St, S> {
     /// A new list over `pairs` (sorted), keeping the state of every pair the old list also had.
     pub fn rebuilt(
         &self,
@@ -85,27 +173,54 @@ impl<St: Copy + Default, S: Space> PairContacts<St, S> {
         pairs: Vec<(u32, u32)>,
         fresh: impl Fn(u32, u32) -> St,
     ) -> Self {
-        let mut cur = Vec::with_capacity(pairs.len());
+        let mut state = Vec::with_capacity(pairs.len());
+        let mut out = Vec::with_capacity(pairs.len());
         let mut old = 0;
         for &p in &pairs {
             while old < self.pairs.len() && self.pairs[old] < p {
                 old += 1;
             }
             if old < self.pairs.len() && self.pairs[old] == p {
-                cur.push(self.cur[old]);
+                state.push(self.state.cur[old]);
+                out.push(self.out.cur[old]);
             } else {
-                cur.push(Slot {
-                    state: fresh(p.0, p.1),
-                    out: ContactOut::default(),
-                });
+                state.push(fresh(p.0, p.1));
+                out.push(ContactOut::default());
             }
         }
         let adjacency = Adjacency::from_pairs(balls, &pairs);
         PairContacts {
-            nxt: cur.clone(),
-            cur,
+            state: Buffered::new(state),
+            out: Buffered::new(out),
             pairs,
             adjacency,
+        }
+    }
+
+    /// Appends a contact; call [`PairContacts::index`] once all are added.
+    pub fn push(&mut self, pair: (u32, u32), state: St) {
+        self.pairs.push(pair);
+        self.state.push(state);
+        self.out.push(ContactOut::default());
+    }
+
+    /// Rebuilds the per-ball adjacency after contacts were pushed.
+    pub fn index(&mut self, balls: usize) {
+        self.adjacency = Adjacency::from_pairs(balls, &self.pairs);
+    }
+
+    /// What the gather reads of this list in the running step.
+    pub fn outputs(&self) -> Outputs<'_, S> {
+        Outputs {
+            adjacency: &self.adjacency,
+            out: &self.out.nxt,
+        }
+    }
+
+    /// Removes the locked-in loads of every contact (see [`ContactState::relaxed`]).
+    pub fn relax(&mut self) {
+        for s in self.state.cur.iter_mut() {
+            *s = s.relaxed();
         }
     }
 
@@ -118,7 +233,8 @@ impl<St: Copy + Default, S: Space> PairContacts<St, S> {
     }
 
     pub fn commit(&mut self) {
-        std::mem::swap(&mut self.cur, &mut self.nxt);
+        self.state.commit();
+        self.out.commit();
     }
 }
 
@@ -127,8 +243,8 @@ impl<St: Copy + Default, S: Space> PairContacts<St, S> {
 pub struct WallContacts<S: Space> {
     pub ball: Vec<u32>,
     pub wall: Vec<u32>,
-    pub cur: Vec<Slot<linear::LinearState<S>, S>>,
-    pub nxt: Vec<Slot<linear::LinearState<S>, S>>,
+    pub state: Buffered<linear::LinearState<S>>,
+    pub out: Buffered<ContactOut<S>>,
     /// Start of each ball's run.
     pub offsets: Vec<u32>,
 }
@@ -136,23 +252,19 @@ pub struct WallContacts<S: Space> {
 impl<S: Space> WallContacts<S> {
     /// A new list over `(ball, wall)` pairs (sorted), keeping the state of the pairs the old list had.
     pub fn rebuilt(&self, balls: usize, pairs: Vec<(u32, u32)>) -> Self {
-        let mut cur = Vec::with_capacity(pairs.len());
+        let mut state = Vec::with_capacity(pairs.len());
+        let mut out = Vec::with_capacity(pairs.len());
         let mut old = 0;
         for &p in &pairs {
             while old < self.ball.len() && (self.ball[old], self.wall[old]) < p {
                 old += 1;
             }
             if old < self.ball.len() && (self.ball[old], self.wall[old]) == p {
-                cur.push(self.cur[old]);
+                state.push(self.state.cur[old]);
+                out.push(self.out.cur[old]);
             } else {
-                let state = linear::LinearState {
-                    gap: f64::INFINITY,
-                    ..Default::default()
-                };
-                cur.push(Slot {
-                    state,
-                    out: ContactOut::default(),
-                });
+                state.push(linear::LinearState::untouched());
+                out.push(ContactOut::default());
             }
         }
         let mut offsets = vec![0u32; balls + 1];
@@ -165,8 +277,8 @@ impl<S: Space> WallContacts<S> {
         WallContacts {
             ball: pairs.iter().map(|p| p.0).collect(),
             wall: pairs.iter().map(|p| p.1).collect(),
-            nxt: cur.clone(),
-            cur,
+            state: Buffered::new(state),
+            out: Buffered::new(out),
             offsets,
         }
     }
@@ -187,7 +299,8 @@ impl<S: Space> WallContacts<S> {
     }
 
     pub fn commit(&mut self) {
-        std::mem::swap(&mut self.cur, &mut self.nxt);
+        self.state.commit();
+        self.out.commit();
     }
 }
 
@@ -224,7 +337,7 @@ pub trait Sided {
     fn swapped(self) -> Self;
 }
 
-impl<St: Copy + Sided, S: Space> PairContacts<St, S> {
+impl<St: ContactState, S: Space> PairContacts<St, S> {
     /// Keeps the contacts `map` gives a new pair (and their history), in `(i, j)` order when `sorted`; returns
     /// the old index of every kept contact, for the data kept beside the list.
     pub(crate) fn remap(
@@ -235,11 +348,11 @@ impl<St: Copy + Sided, S: Space> PairContacts<St, S> {
     ) -> Vec<usize> {
         let pair = |(i, j): (u32, u32)| Some((map(i)?, map(j)?));
         let mut kept = remap_keys(&self.pairs, pair, false);
-        let mut cur: Vec<Slot<St, S>> = kept.iter().map(|e| self.cur[e.0]).collect();
-        for (e, slot) in kept.iter_mut().zip(cur.iter_mut()) {
+        let mut flipped = vec![false; kept.len()];
+        for (e, flip) in kept.iter_mut().zip(flipped.iter_mut()) {
             if e.1 .0 > e.1 .1 {
                 e.1 = (e.1 .1, e.1 .0);
-                slot.state = slot.state.swapped();
+                *flip = true;
             }
         }
         let mut order: Vec<usize> = (0..kept.len()).collect();
@@ -247,10 +360,17 @@ impl<St: Copy + Sided, S: Space> PairContacts<St, S> {
             order.sort_by_key(|&k| kept[k].1);
         }
         self.pairs = order.iter().map(|&k| kept[k].1).collect();
-        self.cur = order.iter().map(|&k| cur[k]).collect();
-        self.nxt = self.cur.clone();
+        let old: Vec<usize> = order.iter().map(|&k| kept[k].0).collect();
+        self.state = self.state.picked(&old);
+        self.out = self.out.picked(&old);
+        for (&k, s) in order.iter().zip(self.state.cur.iter_mut()) {
+            if flipped[k] {
+                *s = s.swapped();
+            }
+        }
+        self.state.sync();
         self.adjacency = Adjacency::from_pairs(balls, &self.pairs);
-        order.into_iter().map(|k| kept[k].0).collect()
+        old
     }
 }
 
@@ -268,7 +388,12 @@ impl<S: Space> WallContacts<S> {
         let renamed = WallContacts {
             ball: pairs.iter().map(|p| p.0).collect(),
             wall: pairs.iter().map(|p| p.1).collect(),
-            cur: kept.iter().map(|e| self.cur[e.0]).collect(),
+            state: self
+                .state
+                .picked(&kept.iter().map(|e| e.0).collect::<Vec<_>>()),
+            out: self
+                .out
+                .picked(&kept.iter().map(|e| e.0).collect::<Vec<_>>()),
             ..WallContacts::default()
         };
         *self = renamed.rebuilt(balls, pairs);
@@ -326,5 +451,91 @@ impl<S: Space> BallView<'_, S> {
     #[inline(always)]
     pub fn effective_mass(&self, i: usize, j: usize) -> f64 {
         self.mass[i] * self.mass[j] / (self.mass[i] + self.mass[j])
+    }
+}
+
+/// The outputs of one ball-ball list as the gather reads them.
+#[derive(Clone, Copy)]
+pub struct Outputs<'a, S: Space> {
+    adjacency: &'a Adjacency,
+    out: &'a [ContactOut<S>],
+}
+
+impl<S: Space> Outputs<'_, S> {
+    pub fn is_empty(&self) -> bool {
+        self.out.is_empty()
+    }
+}
+
+/// Per-ball sums the gather writes.
+pub struct BallSums<'a, S: Space> {
+    pub force: &'a mut [S::V],
+    pub moment: &'a mut [S::A],
+}
+
+/// What the gather found besides the sums.
+pub struct Gathered {
+    pub critical_dt: f64,
+    pub limiting_ball: usize,
+    /// The first ball whose force or moment is not finite.
+    pub bad: Option<usize>,
+}
+
+/// Sums the step's output of every ball-ball list (in the order given) and then of the wall contacts onto the
+/// balls at `position`, each ball reading its own contacts in a fixed order (no shared accumulation, so the
+/// sums do not depend on the thread count); also the critical timestep from the stiffnesses.
+pub fn gather<S: Space>(
+    b: &Balls<S>,
+    position: &[S::V],
+    lists: &[Outputs<S>],
+    walls: &WallContacts<S>,
+    sums: BallSums<S>,
+) -> Gathered {
+    let x = position;
+    let (dt, limiting, bad) = sums
+        .force
+        .par_iter_mut()
+        .zip(sums.moment.par_iter_mut())
+        .enumerate()
+        .with_min_len(GRAIN)
+        .map(|(i, (force, moment))| {
+            let (mut f, mut m, mut kt, mut kr) = (S::V::zero(), S::A::zero(), 0.0, 0.0);
+            let r2 = b.radius[i] * b.radius[i];
+            let mut add = |o: &ContactOut<S>, side2: bool| {
+                let (fo, co) = if side2 {
+                    (o.force, o.couple)
+                } else {
+                    (-o.force, -o.couple)
+                };
+                f += fo;
+                m += S::cross(o.point - x[i], fo) + co;
+                kt += o.kt;
+                kr += o.ks * r2 + o.kr;
+            };
+            for list in lists {
+                for &e in list.adjacency.of(i) {
+                    add(&list.out[(e >> 1) as usize], e & 1 == 1);
+                }
+            }
+            for k in walls.of(i) {
+                add(&walls.out.nxt[k], false);
+            }
+            *force = f;
+            *moment = m;
+            let dt = ball_critical_dt(b.mass[i], b.inertia[i], kt, kr, b.fixity[i]);
+            let finite = f.is_finite() && m.is_finite();
+            (dt, i, if finite { usize::MAX } else { i })
+        })
+        .reduce(
+            || (f64::INFINITY, usize::MAX, usize::MAX),
+            |a, c| {
+                let (dt, i) = min_dt((a.0, a.1), (c.0, c.1));
+                (dt, i, a.2.min(c.2))
+            },
+        );
+    Gathered {
+        critical_dt: dt,
+        limiting_ball: limiting,
+        bad: (bad != usize::MAX).then_some(bad),
     }
 }

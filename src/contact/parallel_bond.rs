@@ -3,6 +3,7 @@
 //! tension when `sigma = -F_n/A + |M_b| Rbar / I >= sigma_c`, or in shear when
 //! `tau = |F_s|/A + |M_t| Rbar / J >= c + (F_n / A) tan(phi)`.
 
+use super::{BallView, ContactOut, ContactState, PairContacts, PairModel};
 use crate::error::{non_negative, positive, Error, Result};
 use crate::rng::Rng;
 use crate::space::{carry_shear, Section, Space, Vector};
@@ -22,7 +23,13 @@ impl Strength {
         }
     }
 
-    fn draw(&self, rng: &mut Rng) -> f64 {
+    pub fn validate(&self, field: &str) -> Result<()> {
+        positive(&format!("{field}.mean"), self.mean)?;
+        non_negative(&format!("{field}.std"), self.std)?;
+        Ok(())
+    }
+
+    pub fn draw(&self, rng: &mut Rng) -> f64 {
         if self.std == 0.0 {
             return self.mean;
         }
@@ -54,10 +61,8 @@ impl BondParams {
         positive("bond.modulus", self.modulus)?;
         positive("bond.stiffness_ratio", self.stiffness_ratio)?;
         positive("bond.radius_multiplier", self.radius_multiplier)?;
-        positive("bond.tensile.mean", self.tensile.mean)?;
-        non_negative("bond.tensile.std", self.tensile.std)?;
-        positive("bond.cohesion.mean", self.cohesion.mean)?;
-        non_negative("bond.cohesion.std", self.cohesion.std)?;
+        self.tensile.validate("bond.tensile")?;
+        self.cohesion.validate("bond.cohesion")?;
         let phi = non_negative("bond.friction_angle", self.friction_angle)?;
         if phi >= std::f64::consts::FRAC_PI_2 {
             return Err(Error::invalid(
@@ -106,6 +111,15 @@ pub struct BondState<S: Space> {
     pub twist: f64,
     pub bending: S::A,
     pub normal: S::V,
+}
+
+impl<S: Space> ContactState for BondState<S> {
+    fn relaxed(self) -> Self {
+        BondState {
+            normal: self.normal,
+            ..Default::default()
+        }
+    }
 }
 
 /// Seen from the other ball, force and couple on "side 2" change sign and the normal turns round; the normal
@@ -236,5 +250,114 @@ impl BondGeometry {
             self.kn * s.area + self.ks * s.area,
             self.kn * s.inertia + self.ks * s.polar,
         )
+    }
+}
+
+/// The parallel bonds of a scene: installed once, kept while intact (a broken bond's slot stays, idle, so bond
+/// indices do not move), with the parameters and the seeded draws for bonds installed from now on.
+#[derive(Clone, Debug, Default)]
+pub struct Bonds<S: Space> {
+    pub contacts: PairContacts<BondState<S>, S>,
+    pub geometry: Vec<BondGeometry>,
+    pub intact: Vec<bool>,
+    pub params: Option<BondParams>,
+    pub rng: Option<Rng>,
+}
+
+impl<S: Space> Bonds<S> {
+    /// Bonds balls `i < j`; call [`PairContacts::index`] on the contacts once all are added.
+    pub fn install(&mut self, (i, j): (u32, u32), position: &[S::V], radius: &[f64]) -> Result<()> {
+        let (Some(params), Some(rng)) = (self.params, self.rng.as_mut()) else {
+            return Err(Error::invalid(
+                "bond.params",
+                "set the parallel-bond parameters before installing bonds",
+            ));
+        };
+        let (i, j) = (i as usize, j as usize);
+        self.geometry
+            .push(params.install::<S>(radius[i], radius[j], rng));
+        let d = position[j] - position[i];
+        let normal = d * (1.0 / d.norm().max(f64::MIN_POSITIVE));
+        let state = BondState {
+            normal,
+            ..Default::default()
+        };
+        self.contacts.push((i as u32, j as u32), state);
+        self.intact.push(true);
+        Ok(())
+    }
+
+    /// Keeps the bonds `map` gives a new pair (see [`PairContacts::remap`]).
+    pub(crate) fn remap(&mut self, balls: usize, map: impl Fn(u32) -> Option<u32>) {
+        let kept = self.contacts.remap(balls, map, false);
+        self.geometry = kept.iter().map(|&k| self.geometry[k]).collect();
+        self.intact = kept.iter().map(|&k| self.intact[k]).collect();
+    }
+
+    /// Takes bond `k` out of service without a break (a joint replaced it).
+    pub(crate) fn retire(&mut self, k: usize) {
+        self.intact[k] = false;
+        self.contacts.state.cur[k] = BondState::default();
+        self.contacts.out.cur[k] = ContactOut::default();
+        self.contacts.state.sync();
+        self.contacts.out.sync();
+    }
+
+    pub fn intact_count(&self) -> usize {
+        self.intact.iter().filter(|&&ok| ok).count()
+    }
+}
+
+/// The pass's view of the bonds.
+pub struct BondPairs<'a> {
+    pub geometry: &'a [BondGeometry],
+    pub intact: &'a [bool],
+}
+
+/// A bond that failed in this pass, where.
+pub struct BondFailure<S: Space> {
+    pub failure: Failure,
+    pub point: S::V,
+}
+
+impl<S: Space> PairModel<S> for BondPairs<'_> {
+    type State = BondState<S>;
+    type Event = BondFailure<S>;
+
+    #[inline(always)]
+    fn update(
+        &self,
+        k: usize,
+        (i, j): (usize, usize),
+        balls: &BallView<S>,
+        old: &BondState<S>,
+        dt: f64,
+    ) -> (BondState<S>, ContactOut<S>, Option<BondFailure<S>>) {
+        if !self.intact[k] {
+            return (BondState::default(), ContactOut::default(), None);
+        }
+        let m = balls.pair(i, j);
+        let kin = BondKinematics {
+            normal: m.normal,
+            relative_velocity: m.relative_velocity,
+            relative_spin: m.relative_spin,
+            mean_spin: m.mean_spin,
+        };
+        let g = &self.geometry[k];
+        let u = g.update(old, &kin, dt);
+        let (kt, kr) = g.stiffness();
+        let out = ContactOut {
+            force: u.force,
+            point: m.point,
+            couple: u.couple,
+            kt,
+            ks: g.ks * g.section.area,
+            kr,
+        };
+        let event = u.failure.map(|failure| BondFailure {
+            failure,
+            point: m.point,
+        });
+        (u.state, out, event)
     }
 }
