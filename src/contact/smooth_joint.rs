@@ -219,10 +219,11 @@ fn normal_step(p: &JointParams, bonded: bool, u0: f64, sigma0: f64, du: f64) -> 
         ClosureUpdate::Forward if bonded => sigma0 + p.tangent(sigma0) * du,
         ClosureUpdate::Forward => sigma0 + p.tangent(sigma0) * (u.max(0.0) - u0.max(0.0)),
     };
-    if !bonded && u <= 0.0 {
-        (u, 0.0)
-    } else {
-        (u, sigma)
+    match (bonded, u <= 0.0) {
+        (true, _) => (u, sigma),
+        (false, true) => (u, 0.0),
+        // The forward update can undershoot zero while still closed; an unbonded joint pulls nothing.
+        (false, false) => (u, sigma.max(0.0)),
     }
 }
 
