@@ -168,6 +168,10 @@ pub struct Joints<S: Space> {
     pub params: Vec<JointParams>,
     /// Side marks per joint and ball index; balls added after a joint are unmarked.
     marks: Vec<Vec<i8>>,
+    /// Unit normals and each ball's height above the joint at installation, by joint (see
+    /// [`crate::contact::smooth_joint::JointPairs`]).
+    pub normals: Vec<S::V>,
+    pub rest_heights: Vec<Vec<f64>>,
     pub contacts: PairContacts<SmoothJointState<S>, S>,
     /// Strength draws of bonded joints, by joint.
     rng: Vec<Rng>,
@@ -210,6 +214,9 @@ impl<S: Space> Joints<S> {
         self.planes.push(joint);
         self.params.push(joint.params);
         self.marks.push(marks);
+        self.normals.push(joint.normal);
+        self.rest_heights
+            .push(position.iter().map(|&x| joint.height(x)).collect());
         Ok(self.planes.len() as u32 - 1)
     }
 
@@ -246,14 +253,10 @@ impl<S: Space> Joints<S> {
         })
     }
 
-    /// A new contact's state; a bonded joint glues the contacts it takes over from intact bonds.
-    pub(crate) fn contact(
-        &mut self,
-        a: &Assignment<S>,
-        engaged: bool,
-        glued: bool,
-    ) -> SmoothJointState<S> {
-        let state = SmoothJointState::new(a.joint, a.normal, engaged);
+    /// The state of a contact taken over at installation (closure 0); a bonded joint glues the contacts it
+    /// takes over from intact bonds.
+    pub(crate) fn contact(&mut self, a: &Assignment<S>, glued: bool) -> SmoothJointState<S> {
+        let state = SmoothJointState::new(a.joint, a.normal, true);
         let k = a.joint as usize;
         match (&self.planes[k].params.bond, glued) {
             (Some(bond), true) => state.bonded(bond, &mut self.rng[k]),
@@ -266,6 +269,10 @@ impl<S: Space> Joints<S> {
         for m in &mut self.marks {
             m.resize(balls + 1, 0);
             m.swap_remove(to as usize);
+        }
+        for h in &mut self.rest_heights {
+            h.resize(balls + 1, f64::NAN);
+            h.swap_remove(to as usize);
         }
         self.contacts.remap(balls, map, true);
     }

@@ -181,7 +181,15 @@ pub(crate) fn wall_pass<S: Space>(
             let (b, w) = (balls[k] as usize, &walls[wall_of[k] as usize]);
             let (x, r) = (view.position[b], view.radius[b]);
             let normal = -w.normal;
-            let gap = w.distance(x).map_or(f64::INFINITY, |s| s - r);
+            let gap = match w.distance(x) {
+                // A patch has edges and a back: a ball that was not touching its face and whose centre is
+                // behind the plane came round the edge (a shear-box half sliding past the other's wall).
+                Some(s) if s <= 0.0 && cur[k].gap >= 0.0 && w.patch != Patch::Plane => {
+                    f64::INFINITY
+                }
+                Some(s) => s - r,
+                None => f64::INFINITY,
+            };
             let point = x + normal * (r + 0.5 * gap.min(r));
             let surface = view.velocity[b] + S::spin_cross(view.spin[b], point - x);
             let law = w.contact.law::<S>(r, r, view.mass[b]);

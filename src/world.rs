@@ -114,7 +114,8 @@ pub struct JointContactReport<S: Space> {
     pub shear_force: S::V,
     /// Closure along the joint normal since the balls first touched, dilation included [m].
     pub closure: f64,
-    /// The balls have touched (a listed pair that has not yet carries nothing).
+    /// The closure is known (from installation or the first touch); a pair whose balls do not touch carries
+    /// nothing.
     pub engaged: bool,
     pub bonded: bool,
 }
@@ -600,13 +601,8 @@ impl<S: Space> World<S> {
             let Some(a) = self.joints.assign_to(k, i, j, x) else {
                 continue;
             };
-            let gap = (x[j] - x[i]).norm() - r[i] - r[j];
             let bond = bonded.get(&p).copied();
-            taken.push((
-                p,
-                self.joints
-                    .contact(&a, gap <= 0.0 || bond.is_some(), bond.is_some()),
-            ));
+            taken.push((p, self.joints.contact(&a, bond.is_some())));
             if let Some(b) = bond {
                 self.bonds.retire(b);
             }
@@ -932,6 +928,8 @@ impl<S: Space> World<S> {
         let failures = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt);
         let joint_model = JointPairs {
             params: &self.joints.params,
+            normals: &self.joints.normals,
+            rest_heights: &self.joints.rest_heights,
         };
         let joint_events = pair_pass(&view, joint_contacts, &joint_model, dt);
         let mut joint_breaks = Vec::new();

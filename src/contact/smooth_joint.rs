@@ -135,7 +135,11 @@ pub fn stress_closure(sigma: f64, k_min: f64, b: f64) -> f64 {
 }
 
 /// A smooth joint's history. Its normal is the joint's, oriented from side 1 to side 2, and stays fixed in
-/// space; the closure `u` counts from the first touch, along that normal, dilation included.
+/// space. The closure `u` is how far the two sides of the joint have approached along that normal since the
+/// joint was installed (dilation included): a contact present at installation starts at 0, one that forms
+/// later starts, when its balls first touch, at the approach of its two balls since installation (so a pair
+/// that meets while the sides slide carries the joint's stress, and sliding does not compact the joint).
+/// A contact carries load while its balls touch (or while bonded).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SmoothJointState<S: Space> {
     pub normal: S::V,
@@ -143,18 +147,20 @@ pub struct SmoothJointState<S: Space> {
     /// Compression positive.
     pub normal_force: f64,
     pub closure: f64,
-    /// Centre-line gap of the last step: a pair listed before its balls touch starts at the first touch.
+    /// Centre-line gap of the last step (infinite before the first).
     pub gap: f64,
     /// Drawn strengths of a bonded joint [Pa].
     pub tensile: f64,
     pub cohesion: f64,
     pub joint: u32,
+    /// The closure is known: from installation, or from the first touch.
     pub engaged: bool,
     pub bonded: bool,
 }
 
 impl<S: Space> SmoothJointState<S> {
-    /// A new contact of joint `joint`; `engaged` when its balls already touch (or are glued) at installation.
+    /// A contact of joint `joint`: `engaged` for one present at installation (closure 0 then), not for one
+    /// that forms later.
     pub fn new(joint: u32, normal: S::V, engaged: bool) -> Self {
         SmoothJointState {
             normal,
@@ -196,9 +202,31 @@ impl<S: Space> super::Sided for SmoothJointState<S> {
     }
 }
 
-/// The pass's view of the joints: each contact's parameters by its joint index.
-pub struct JointPairs<'a> {
+/// The pass's view of the joints, by joint index: parameters, unit normals, and each ball's height above the
+/// joint at installation (NaN for a ball added since), from which a new contact's closure follows.
+pub struct JointPairs<'a, S: Space> {
     pub params: &'a [JointParams],
+    pub normals: &'a [S::V],
+    pub rest_heights: &'a [Vec<f64>],
+}
+
+impl<S: Space> JointPairs<'_, S> {
+    /// How far balls `i` and `j` have approached along the oriented normal `n` since installation.
+    fn approach(&self, joint: usize, (i, j): (usize, usize), n: S::V, balls: &BallView<S>) -> f64 {
+        let rest = &self.rest_heights[joint];
+        let (hi, hj) = (
+            rest.get(i).copied().unwrap_or(f64::NAN),
+            rest.get(j).copied().unwrap_or(f64::NAN),
+        );
+        let then = (hj - hi) * n.dot(self.normals[joint]);
+        let now = (balls.position[j] - balls.position[i]).dot(n);
+        let u = then - now;
+        if u.is_finite() {
+            u
+        } else {
+            0.0
+        }
+    }
 }
 
 pub enum JointEvent<S: Space> {
@@ -227,7 +255,7 @@ fn normal_step(p: &JointParams, bonded: bool, u0: f64, sigma0: f64, du: f64) -> 
     }
 }
 
-impl<S: Space> PairModel<S> for JointPairs<'_> {
+impl<S: Space> PairModel<S> for JointPairs<'_, S> {
     type State = SmoothJointState<S>;
     type Event = JointEvent<S>;
 
@@ -259,19 +287,49 @@ impl<S: Space> PairModel<S> for JointPairs<'_> {
             kt: stiffness(state.normal_force / area),
             ..ContactOut::default()
         };
-        if !old.engaged {
-            let state = SmoothJointState {
-                gap,
-                engaged: gap < 0.0,
-                ..*old
-            };
-            return (state, idle(state), None);
-        }
         // Centre motion only: the joint is the interface between two blocks, and a ball spinning about its
         // centre does not move it (physics.md; as YADE's JCFpm).
         let rel = (balls.velocity[j] - balls.velocity[i]) * dt;
         let du_n = -rel.dot(n);
         let du_s = rel - n * rel.dot(n);
+        let touching = gap < 0.0 || old.bonded;
+        if !touching {
+            let state = SmoothJointState {
+                gap,
+                closure: old.closure + du_n * f64::from(u8::from(old.engaged)),
+                normal_force: 0.0,
+                shear_force: S::V::zero(),
+                ..*old
+            };
+            return (state, idle(state), None);
+        }
+        if !old.engaged || old.gap >= 0.0 {
+            // The balls (re)start touching: the stress is the law's at the closure, no shear yet.
+            let u = if old.engaged {
+                old.closure + du_n
+            } else {
+                self.approach(old.joint as usize, (i, j), n, balls)
+            };
+            let sigma = if u > 0.0 { p.stress(u) } else { 0.0 };
+            if !sigma.is_finite() {
+                return (*old, idle(*old), Some(JointEvent::Overflow { closure: u }));
+            }
+            let state = SmoothJointState {
+                gap,
+                closure: u,
+                normal_force: sigma * area,
+                shear_force: S::V::zero(),
+                engaged: true,
+                ..*old
+            };
+            let out = ContactOut {
+                force: n * state.normal_force,
+                point,
+                kt: stiffness(sigma),
+                ..ContactOut::default()
+            };
+            return (state, out, None);
+        }
         let sigma0 = old.normal_force / area;
         let (mut u, mut sigma) = normal_step(p, old.bonded, old.closure, sigma0, du_n);
         if !sigma.is_finite() {

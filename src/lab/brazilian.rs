@@ -52,7 +52,7 @@ pub fn brazilian<S: Space>(
         options,
         "brazilian",
         scale,
-        |_, _| Ok(()),
+        |_, _| Ok(false),
         progress,
     )?;
     let peak_force = curve.iter().map(|p| p.force).fold(0.0, f64::max);

@@ -3,6 +3,8 @@
 //! platens, strain-controlled loading, the curve and its reading.
 
 pub mod brazilian;
+pub mod closure;
+pub mod shear;
 pub mod triaxial;
 pub mod uniaxial;
 
@@ -15,6 +17,8 @@ use crate::wall::Wall;
 use crate::world::World;
 
 pub use brazilian::{brazilian, BrazilianResult};
+pub use closure::{closure, ClosureOptions, ClosureResult};
+pub use shear::{direct_shear, ShearOptions, ShearResult};
 pub use triaxial::{triaxial, TriaxialResult};
 pub use uniaxial::{uniaxial, UniaxialResult};
 
@@ -234,15 +238,15 @@ impl LateralGauge {
 /// stops once the specimen has failed: bonds have broken and the force has fallen to `stop_fraction` of its
 /// peak, or has stayed below the peak for as much strain again as the peak took (a ductile specimen that
 /// only yields); or at the strain limit. A dip without any bond broken (seating) is not failure.
-/// `between` runs after every recorded point (servo upkeep in the triaxial test); `stress_of` turns a force
-/// into the stress reported as progress.
+/// `between` runs after every recorded point (servo upkeep in the triaxial test, a closure test's readings) and
+/// stops the test early by returning true; `stress_of` turns a force into the stress reported as progress.
 pub(crate) fn compress<S: Space>(
     world: &mut World<S>,
     platens: &Platens,
     options: &LoadingOptions,
     test: &'static str,
     stress_of: f64,
-    mut between: impl FnMut(&mut World<S>, f64) -> Result<()>,
+    mut between: impl FnMut(&mut World<S>, f64) -> Result<bool>,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Vec<CurvePoint>> {
     options.validate()?;
@@ -279,7 +283,7 @@ pub(crate) fn compress<S: Space>(
             peak = point;
         }
         curve.push(point);
-        between(world, strain)?;
+        let enough = between(world, strain)?;
         progress(Progress {
             test,
             step: point.step,
@@ -290,7 +294,7 @@ pub(crate) fn compress<S: Space>(
         let broken = world.breaks().len() > breaks0;
         let fallen = force < options.stop_fraction * peak.force;
         let yielded = strain > 2.0 * peak.axial_strain;
-        if (broken && (fallen || yielded)) || strain > options.max_strain {
+        if enough || (broken && (fallen || yielded)) || strain > options.max_strain {
             return Ok(curve);
         }
     }
@@ -299,12 +303,12 @@ pub(crate) fn compress<S: Space>(
 /// The platens reach full speed after this many wave crossings, starting from this fraction of it, adjusting
 /// the speed at least every `RAMP_STEPS` steps.
 const RAMP_CROSSINGS: f64 = 4.0;
-const RAMP_START: f64 = 0.05;
-const RAMP_STEPS: u64 = 10;
+pub(crate) const RAMP_START: f64 = 0.05;
+pub(crate) const RAMP_STEPS: u64 = 10;
 
 /// Time a compression wave takes to cross `length` of the specimen, with the wave speed of a rod of the contact
 /// modulus and the ball density (an upper bound: the packing is softer).
-fn wave_crossing_time<S: Space>(world: &World<S>, length: f64) -> f64 {
+pub(crate) fn wave_crossing_time<S: Space>(world: &World<S>, length: f64) -> f64 {
     let density = world.balls().density.first().copied().unwrap_or(1.0);
     length / (world.settings().linear.modulus / density).sqrt()
 }

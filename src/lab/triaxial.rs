@@ -105,12 +105,12 @@ fn run<S: Space>(
     hydrostatic(&mut world, &platens, &walls, confining, area, speed)?;
     // Axial strain counts from the confined specimen, as a triaxial cell's deviatoric stage does.
     platens.height = platens.separation(&world);
-    let keep_confined = |w: &mut World<S>, _strain: f64| -> Result<()> {
+    let keep_confined = |w: &mut World<S>, _strain: f64| -> Result<bool> {
         let height = platens.separation(w);
         for c in &walls {
             w.set_wall_servo(c.wall, confining, c.width * height, speed)?;
         }
-        Ok(())
+        Ok(false)
     };
     let curve = compress(
         &mut world,

@@ -46,7 +46,7 @@ pub fn uniaxial<S: Space>(
         options,
         "uniaxial",
         area,
-        |_, _| Ok(()),
+        |_, _| Ok(false),
         progress,
     )?;
     let (strain50, force50, lateral50) = at_fraction_of_peak(&curve, 0.5)
