@@ -30,6 +30,9 @@ pub struct ShearOptions {
     /// Steps between two recorded points.
     pub record_every: u64,
     pub rule: JointRule,
+    /// Height of the joint (and of the split between the box halves) above the specimen's mid-height [m]:
+    /// an asymmetric test.
+    pub joint_offset: f64,
 }
 
 impl Default for ShearOptions {
@@ -40,6 +43,7 @@ impl Default for ShearOptions {
             shear_velocity: 0.1,
             record_every: 100,
             rule: JointRule::Jsc,
+            joint_offset: 0.0,
         }
     }
 }
@@ -58,6 +62,7 @@ impl ShearOptions {
         positive("shear_displacement", self.shear_displacement)?;
         positive("shear_velocity", self.shear_velocity)?;
         positive("record_every", self.record_every as f64)?;
+        crate::error::finite("joint_offset", self.joint_offset)?;
         Ok(())
     }
 }
@@ -267,12 +272,19 @@ fn shear_run<S: Space>(
     let axis = S::DIM - 1;
     let z = unit::<S::V>(axis);
     let (lo, hi) = bounds(&world);
-    let mid = 0.5 * (lo.get(axis) + hi.get(axis));
+    let mid = 0.5 * (lo.get(axis) + hi.get(axis)) + options.joint_offset;
+    if (mid - lo.get(axis)).min(hi.get(axis) - mid) < 0.1 * (hi.get(axis) - lo.get(axis)) {
+        return Err(Error::invalid(
+            "joint_offset",
+            "puts the joint within a tenth of the specimen's height from its top or bottom",
+        ));
+    }
     let b = world.balls();
     let max_diameter = 2.0 * b.radius.iter().copied().fold(0.0, f64::max);
     let mean_diameter = 2.0 * b.radius.iter().sum::<f64>() / b.len().max(1) as f64;
     world.set_joint_rule(options.rule)?;
-    world.add_joint(Joint::new((lo + hi) * 0.5, z, None, *joint)?)?;
+    let point = (lo + hi) * 0.5 + z * options.joint_offset;
+    world.add_joint(Joint::new(point, z, None, *joint)?)?;
     let joint_contacts = world.joint_contact_count();
     let friction = world.settings().linear.friction;
     let shear_box = ShearBox::add(&mut world, mid, mean_diameter, friction)?;
