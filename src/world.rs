@@ -107,6 +107,8 @@ pub struct ContactReport<S: Space> {
 pub struct JointContactReport<S: Space> {
     pub contact: ContactReport<S>,
     pub joint: usize,
+    /// The joint's normal, oriented from the first ball's side to the second's.
+    pub normal: S::V,
     /// The contact's joint area [m^2] (2D: per unit thickness).
     pub area: f64,
     /// Compression positive [Pa].
@@ -644,6 +646,7 @@ impl<S: Space> World<S> {
             JointContactReport {
                 contact: self.report(c.pairs[k], &c.out.cur[k]),
                 joint: s.joint as usize,
+                normal: s.normal,
                 area,
                 normal_stress: s.normal_force / area,
                 shear_force: s.shear_force,

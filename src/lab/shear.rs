@@ -76,6 +76,10 @@ pub struct ShearPoint {
     pub normal_displacement: f64,
     /// The normal stress the lid carries.
     pub normal_stress: f64,
+    /// The joint's own stresses: its contacts' forces on the upper side, over the nominal area (the shear
+    /// stress as resistance to the upper box's motion).
+    pub joint_normal_stress: f64,
+    pub joint_shear_stress: f64,
 }
 
 /// One bond failure, where and how, for a picture of the cracks.
@@ -323,6 +327,14 @@ fn shear_run<S: Space>(
             shear_stress: shear_box.shear_force(&world) / area,
             normal_displacement: lid.point.get(axis) - lid0,
             normal_stress: lid.normal_stress(area),
+            joint_normal_stress: 0.0,
+            joint_shear_stress: 0.0,
+        };
+        let (joint_normal_stress, joint_shear_stress) = joint_stresses(&world, area);
+        let point = ShearPoint {
+            joint_normal_stress,
+            joint_shear_stress,
+            ..point
         };
         peak = peak.max(point.shear_stress);
         curve.push(point);
@@ -419,4 +431,16 @@ fn residual(curve: &[ShearPoint], total: f64) -> f64 {
         .map(|p| p.shear_stress)
         .collect();
     tail.iter().sum::<f64>() / tail.len().max(1) as f64
+}
+
+/// The forces of the joint's contacts on the balls of its upper side, along and against the shear direction,
+/// over `area`.
+fn joint_stresses<S: Space>(world: &World<S>, area: f64) -> (f64, f64) {
+    let (x, z) = (unit::<S::V>(0), unit::<S::V>(S::DIM - 1));
+    let (normal, shear) = world.joint_contacts().fold((0.0, 0.0), |(n, s), c| {
+        // The report's force acts on the second ball; turn it onto the upper one.
+        let on_upper = c.contact.force * c.normal.dot(z).signum();
+        (n + on_upper.dot(z), s - on_upper.dot(x))
+    });
+    (normal / area, shear / area)
 }
