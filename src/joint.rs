@@ -17,7 +17,8 @@ use crate::error::{finite, finite_vector, positive, Error, Result};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 #[repr(C)]
 pub enum JointRule {
     /// The centre line crosses the joint (PFC).

@@ -6,17 +6,26 @@
 //! through `serde::Deserialize`, so that every error (unknown key, missing
 //! key, bad unit, out-of-range value) names the field as `micro.E_c` and
 //! quantities can be written with units.
+//!
+//! An optional `[joint]` section gives a smooth-joint material in the
+//! paper's units (`kn_min = "4.0 GPa/m"`, `B = "31.0 1/mm"`) and
+//! `[[joint.planes]]` the planes that carry it; [`JointSection`] turns them
+//! into the kernel's [`JointParams`] and [`Joint`]s.
 
-use std::f64::consts::FRAC_PI_2;
+use std::f64::consts::{FRAC_PI_2, TAU};
 use std::path::{Path, PathBuf};
 
+use crate::contact::parallel_bond::Strength;
+use crate::contact::smooth_joint::{ClosureUpdate, JointBond, JointParams};
+use crate::joint::{Joint, JointRule};
+use crate::space::{Space, Vector};
 use crate::units::{quantity_from_toml, Dimension, UnitError};
 
 const DEFAULT_LAMBDA: f64 = 1.0;
 const DEFAULT_LOCAL_DAMPING: f64 = 0.7;
 const DEFAULT_POROSITY: f64 = 0.36;
 
-const TOP_KEYS: &[&str] = &["micro", "specimen"];
+const TOP_KEYS: &[&str] = &["micro", "joint", "specimen"];
 const MICRO_KEYS: &[&str] = &[
     "D_min",
     "m_r",
@@ -37,6 +46,30 @@ const MICRO_KEYS: &[&str] = &[
     "seed",
 ];
 const SPECIMEN_KEYS: &[&str] = &["shape", "diameter", "width", "depth", "height"];
+const JOINT_KEYS: &[&str] = &[
+    "kn_min",
+    "B",
+    "ks",
+    "mu",
+    "dilation",
+    "lambda",
+    "update",
+    "rule",
+    "tensile_strength_mean",
+    "tensile_strength_std",
+    "cohesion_mean",
+    "cohesion_std",
+    "friction_angle",
+    "planes",
+];
+/// Keys that only a bonded joint has, besides the two means that make it bonded.
+const JOINT_BOND_EXTRAS: &[&str] = &["tensile_strength_std", "cohesion_std", "friction_angle"];
+const PLANE_KEYS: &[&str] = &["point", "dip", "dip_direction", "extent"];
+const UPDATES: &[(&str, ClosureUpdate)] = &[
+    ("exact", ClosureUpdate::Exact),
+    ("forward", ClosureUpdate::Forward),
+];
+const RULES: &[(&str, JointRule)] = &[("regular", JointRule::Regular), ("jsc", JointRule::Jsc)];
 
 /// Specimen geometry family.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -115,7 +148,73 @@ pub struct MicroParams {
     pub porosity: f64,
     /// Seed for packing and strength sampling.
     pub seed: u64,
+    /// The `[joint]` section, when the specimen is jointed.
+    pub joint: Option<JointSection>,
     pub specimen: Specimen,
+}
+
+/// The `[joint]` section: one smooth-joint material (Mehranpour & Kulatilake
+/// 2017, eq. 3 and Table 2) and the planes that carry it, all SI.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct JointSection {
+    /// Minimum normal stiffness per unit area k_n^J of the MSJCM (Pa/m).
+    pub kn_min: f64,
+    /// B^J of the MSJCM (1/m); 0 is the SJCM's constant normal stiffness.
+    pub b: f64,
+    /// Shear stiffness per unit area k_s^J (Pa/m).
+    pub ks: f64,
+    /// Joint friction coefficient mu^J.
+    pub mu: f64,
+    /// Dilation angle (rad).
+    pub dilation: f64,
+    /// Radius multiplier of the joint area.
+    pub lambda: f64,
+    pub update: ClosureUpdate,
+    /// Which contacts are smooth joints; JSC unless the file says otherwise.
+    pub rule: JointRule,
+    /// Strengths of a bonded joint; `None` for an unbonded one.
+    pub bond: Option<JointBondSection>,
+    /// At least one; a section that gives none gets one horizontal plane
+    /// through the specimen centre.
+    pub planes: Vec<JointPlane>,
+}
+
+/// Strengths of a bonded joint (Pa, friction angle in rad).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct JointBondSection {
+    pub tensile_mean: f64,
+    pub tensile_std: f64,
+    pub cohesion_mean: f64,
+    pub cohesion_std: f64,
+    pub friction_angle: f64,
+}
+
+/// One `[[joint.planes]]` entry, oriented as [`Joint::from_dip`] reads it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct JointPlane {
+    /// A point of the plane relative to the specimen centre (m), 2 or 3
+    /// coordinates; `None` is the centre.
+    pub point: Option<Vec<f64>>,
+    /// Dip (rad): [0, 90] deg in 3D, [-90, 90] deg in 2D.
+    pub dip: f64,
+    /// Dip direction (rad), clockwise from north (+y); 3D only.
+    pub dip_direction: f64,
+    /// Radius of a bounded patch (half-length in 2D) (m); `None` is a
+    /// persistent plane.
+    pub extent: Option<f64>,
+}
+
+impl JointPlane {
+    /// The plane a `[joint]` section without planes implies: normal to the
+    /// loading axis, through the specimen centre.
+    pub fn horizontal() -> Self {
+        JointPlane {
+            point: None,
+            dip: 0.0,
+            dip_direction: 0.0,
+            extent: None,
+        }
+    }
 }
 
 /// Why a micro-parameter file was rejected.
@@ -156,6 +255,9 @@ pub enum MicroError {
     },
     #[error("{field}: unknown shape '{value}'; expected one of cylinder, prism, rectangle")]
     UnknownShape { field: String, value: String },
+    /// A value the kernel refused; `reason` is its message.
+    #[error("{field}: {reason}")]
+    Refused { field: String, reason: String },
     #[error("{field}: a {shape} specimen has no {what}; remove it{hint}")]
     NotApplicable {
         field: String,
@@ -191,6 +293,7 @@ impl MicroError {
             | MicroError::WrongType { field, .. }
             | MicroError::OutOfRange { field, .. }
             | MicroError::UnknownShape { field, .. }
+            | MicroError::Refused { field, .. }
             | MicroError::NotApplicable { field, .. } => Some(field),
         }
     }
@@ -238,9 +341,10 @@ fn closest_key(unknown: &str, known: &[&str]) -> Option<String> {
         .map(|(_, k)| k.to_string())
 }
 
-/// One `[table]` of the file, with its name for building dotted field names.
+/// One `[table]` of the file, with its name for building dotted field names
+/// (`micro`, `joint.planes[1]`).
 struct Section<'a> {
-    name: &'static str,
+    name: String,
     table: &'a toml::Table,
 }
 
@@ -315,11 +419,69 @@ impl<'a> Section<'a> {
             None => Err(self.missing(key)),
         }
     }
+
+    /// One of a few words, `default` when the key is absent.
+    fn choice<T: Copy>(
+        &self,
+        key: &str,
+        options: &[(&str, T)],
+        default: T,
+    ) -> Result<T, MicroError> {
+        if !self.table.contains_key(key) {
+            return Ok(default);
+        }
+        let text = self.string(key)?;
+        let names: Vec<String> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+        options
+            .iter()
+            .find(|(name, _)| *name == text)
+            .map(|(_, value)| *value)
+            .ok_or_else(|| MicroError::OutOfRange {
+                field: self.field(key),
+                value: format!("{text:?}"),
+                requirement: format!("must be one of {}", names.join(", ")),
+            })
+    }
+
+    /// A point: an array of 2 or 3 lengths, each named `key[k]` in errors.
+    fn point(&self, key: &str) -> Result<Option<Vec<f64>>, MicroError> {
+        let field = self.field(key);
+        let items = match self.table.get(key) {
+            None => return Ok(None),
+            Some(toml::Value::Array(items)) => items,
+            Some(other) => {
+                return Err(MicroError::WrongType {
+                    field,
+                    expected: "an array of lengths such as [\"0 mm\", \"0 mm\"]",
+                    found: other.type_str(),
+                })
+            }
+        };
+        point_length(&field, items.len())?;
+        let coordinates = items
+            .iter()
+            .enumerate()
+            .map(|(k, v)| quantity_from_toml(&format!("{field}[{k}]"), v, Dimension::Length))
+            .collect::<Result<Vec<f64>, UnitError>>()?;
+        Ok(Some(coordinates))
+    }
+}
+
+fn point_length(field: &str, len: usize) -> Result<(), MicroError> {
+    require(
+        (2..=3).contains(&len),
+        field,
+        format!("{len} coordinates"),
+        "a point has 2 (2D) or 3 (3D) coordinates",
+    )
 }
 
 fn sub_table<'a>(root: &'a toml::Table, name: &'static str) -> Result<Section<'a>, MicroError> {
     match root.get(name) {
-        Some(toml::Value::Table(table)) => Ok(Section { name, table }),
+        Some(toml::Value::Table(table)) => Ok(Section {
+            name: name.to_string(),
+            table,
+        }),
         Some(other) => Err(MicroError::WrongType {
             field: name.to_string(),
             expected: "a table",
@@ -363,6 +525,21 @@ fn fraction(field: &str, value: f64) -> Result<(), MicroError> {
     )
 }
 
+/// An angle in [0, 90) deg: 90 deg exactly would make a tangent infinite
+/// (the bond shear strength's tan(phi), the dilation's tan(psi)).
+fn acute(field: &str, value: f64) -> Result<(), MicroError> {
+    require(
+        (0.0..FRAC_PI_2).contains(&value),
+        field,
+        degrees(value),
+        "must satisfy 0 deg <= angle < 90 deg",
+    )
+}
+
+fn degrees(value: f64) -> String {
+    format!("{} deg", value.to_degrees())
+}
+
 fn with_unit(value: f64, unit: &str) -> String {
     if unit.is_empty() {
         value.to_string()
@@ -394,6 +571,10 @@ impl MicroParams {
         let spec = sub_table(&root, "specimen")?;
         micro.reject_unknown(MICRO_KEYS)?;
         spec.reject_unknown(SPECIMEN_KEYS)?;
+        let joint = match root.get("joint") {
+            Some(_) => Some(sub_table(&root, "joint")?),
+            None => None,
+        };
 
         use Dimension::{Angle, Density, Dimensionless, Length, Pressure};
         let params = MicroParams {
@@ -418,6 +599,7 @@ impl MicroParams {
             )?,
             porosity: micro.or_default("porosity", Dimensionless, DEFAULT_POROSITY)?,
             seed: micro.seed("seed")?,
+            joint: joint.as_ref().map(parse_joint).transpose()?,
             specimen: parse_specimen(&spec)?,
         };
         params.validate()?;
@@ -452,18 +634,14 @@ impl MicroParams {
         non_negative("micro.tensile_strength_std", self.bond_tensile_std, "Pa")?;
         non_negative("micro.cohesion_mean", self.bond_cohesion_mean, "Pa")?;
         non_negative("micro.cohesion_std", self.bond_cohesion_std, "Pa")?;
-        // 90 deg exactly would make tan(phi) infinite in the bond shear
-        // strength, so the upper bound is open.
-        require(
-            (0.0..FRAC_PI_2).contains(&self.bond_friction_angle),
-            "micro.friction_angle",
-            format!("{} deg", self.bond_friction_angle.to_degrees()),
-            "must satisfy 0 deg <= angle < 90 deg",
-        )?;
+        acute("micro.friction_angle", self.bond_friction_angle)?;
         positive("micro.lambda", self.lambda, "")?;
         positive("micro.density", self.density, "kg/m^3")?;
         fraction("micro.local_damping", self.local_damping)?;
         fraction("micro.porosity", self.porosity)?;
+        if let Some(joint) = &self.joint {
+            joint.validate()?;
+        }
 
         let s = &self.specimen;
         positive("specimen.height", s.height, "m")?;
@@ -487,64 +665,360 @@ impl MicroParams {
     /// result gives back an equal struct: floats are written in shortest
     /// round-trip form.
     pub fn to_toml_string(&self) -> String {
-        let num = |v: f64| toml::Value::Float(v).to_string();
         let mut out = String::new();
         out.push_str("# rockdem micro-parameters, SI units\n[micro]\n");
-        let mut line = |key: &str, value: String| {
-            out.push_str(key);
-            out.push_str(" = ");
-            out.push_str(&value);
-            out.push('\n');
-        };
-        line("D_min", num(self.d_min));
-        line("m_r", num(self.m_r));
-        line("E_c", num(self.e_c));
-        line("k_r", num(self.k_r));
-        line("Ebar_c", num(self.ebar_c));
-        line("kbar_r", num(self.kbar_r));
-        line("mu", num(self.mu));
-        line("tensile_strength_mean", num(self.bond_tensile_mean));
-        line("tensile_strength_std", num(self.bond_tensile_std));
-        line("cohesion_mean", num(self.bond_cohesion_mean));
-        line("cohesion_std", num(self.bond_cohesion_std));
+        line(&mut out, "D_min", num(self.d_min));
+        line(&mut out, "m_r", num(self.m_r));
+        line(&mut out, "E_c", num(self.e_c));
+        line(&mut out, "k_r", num(self.k_r));
+        line(&mut out, "Ebar_c", num(self.ebar_c));
+        line(&mut out, "kbar_r", num(self.kbar_r));
+        line(&mut out, "mu", num(self.mu));
         line(
-            "friction_angle",
-            toml::Value::String(format!("{} rad", self.bond_friction_angle)).to_string(),
+            &mut out,
+            "tensile_strength_mean",
+            num(self.bond_tensile_mean),
         );
-        line("lambda", num(self.lambda));
-        line("density", num(self.density));
-        line("local_damping", num(self.local_damping));
-        line("porosity", num(self.porosity));
+        line(&mut out, "tensile_strength_std", num(self.bond_tensile_std));
+        line(&mut out, "cohesion_mean", num(self.bond_cohesion_mean));
+        line(&mut out, "cohesion_std", num(self.bond_cohesion_std));
+        line(&mut out, "friction_angle", angle(self.bond_friction_angle));
+        line(&mut out, "lambda", num(self.lambda));
+        line(&mut out, "density", num(self.density));
+        line(&mut out, "local_damping", num(self.local_damping));
+        line(&mut out, "porosity", num(self.porosity));
         let seed = match i64::try_from(self.seed) {
             Ok(i) => toml::Value::Integer(i).to_string(),
             Err(_) => toml::Value::String(self.seed.to_string()).to_string(),
         };
-        line("seed", seed);
+        line(&mut out, "seed", seed);
+
+        if let Some(joint) = &self.joint {
+            joint.write_toml(&mut out);
+        }
 
         let s = &self.specimen;
         out.push_str("\n[specimen]\n");
-        let mut line = |key: &str, value: String| {
-            out.push_str(key);
-            out.push_str(" = ");
-            out.push_str(&value);
-            out.push('\n');
-        };
-        line(
-            "shape",
-            toml::Value::String(s.shape.as_str().to_string()).to_string(),
-        );
+        line(&mut out, "shape", word(s.shape.as_str()));
         for (key, value) in [
             ("diameter", s.diameter),
             ("width", s.width),
             ("depth", s.depth),
         ] {
             if let Some(v) = value {
-                line(key, num(v));
+                line(&mut out, key, num(v));
             }
         }
-        line("height", num(s.height));
+        line(&mut out, "height", num(s.height));
         out
     }
+}
+
+/// `key = value` on a line of its own.
+fn line(out: &mut String, key: &str, value: String) {
+    out.push_str(key);
+    out.push_str(" = ");
+    out.push_str(&value);
+    out.push('\n');
+}
+
+/// A plain SI number in shortest round-trip form.
+fn num(v: f64) -> String {
+    toml::Value::Float(v).to_string()
+}
+
+/// An angle as "<x> rad", since bare angles are refused on input.
+fn angle(v: f64) -> String {
+    word(&format!("{v} rad"))
+}
+
+fn word(text: &str) -> String {
+    toml::Value::String(text.to_string()).to_string()
+}
+
+fn name_of<T: PartialEq>(options: &[(&'static str, T)], value: &T) -> &'static str {
+    options
+        .iter()
+        .find(|(_, v)| v == value)
+        .map_or("", |(name, _)| name)
+}
+
+fn parse_joint(joint: &Section<'_>) -> Result<JointSection, MicroError> {
+    joint.reject_unknown(JOINT_KEYS)?;
+    use Dimension::{Angle, Dimensionless, InverseLength, StiffnessPerArea};
+    Ok(JointSection {
+        kn_min: joint.required("kn_min", StiffnessPerArea)?,
+        b: joint.or_default("B", InverseLength, 0.0)?,
+        ks: joint.required("ks", StiffnessPerArea)?,
+        mu: joint.required("mu", Dimensionless)?,
+        dilation: joint.or_default("dilation", Angle, 0.0)?,
+        lambda: joint.or_default("lambda", Dimensionless, DEFAULT_LAMBDA)?,
+        update: joint.choice("update", UPDATES, ClosureUpdate::Exact)?,
+        rule: joint.choice("rule", RULES, JointRule::Jsc)?,
+        bond: parse_joint_bond(joint)?,
+        planes: parse_planes(joint)?,
+    })
+}
+
+/// A joint is bonded when it has both strength means; the rest of a bond's
+/// keys without them would be silently unused, so they are refused.
+fn parse_joint_bond(joint: &Section<'_>) -> Result<Option<JointBondSection>, MicroError> {
+    use Dimension::{Angle, Pressure};
+    let tensile = joint.optional("tensile_strength_mean", Pressure)?;
+    let cohesion = joint.optional("cohesion_mean", Pressure)?;
+    let both = " (a bonded joint needs both tensile_strength_mean and cohesion_mean)";
+    let (tensile_mean, cohesion_mean) = match (tensile, cohesion) {
+        (Some(t), Some(c)) => (t, c),
+        (Some(_), None) => {
+            return Err(MicroError::MissingKey {
+                field: joint.field("cohesion_mean"),
+                hint: both.to_string(),
+            })
+        }
+        (None, Some(_)) => {
+            return Err(MicroError::MissingKey {
+                field: joint.field("tensile_strength_mean"),
+                hint: both.to_string(),
+            })
+        }
+        (None, None) => {
+            return match JOINT_BOND_EXTRAS
+                .iter()
+                .find(|k| joint.table.contains_key(**k))
+            {
+                Some(key) => Err(MicroError::MissingKey {
+                    field: joint.field("tensile_strength_mean"),
+                    hint: format!(
+                        " ({} is given, which only a bonded joint has;{})",
+                        joint.field(key),
+                        &both[1..both.len() - 1]
+                    ),
+                }),
+                None => Ok(None),
+            }
+        }
+    };
+    Ok(Some(JointBondSection {
+        tensile_mean,
+        tensile_std: joint.or_default("tensile_strength_std", Pressure, 0.0)?,
+        cohesion_mean,
+        cohesion_std: joint.or_default("cohesion_std", Pressure, 0.0)?,
+        friction_angle: joint.or_default("friction_angle", Angle, 0.0)?,
+    }))
+}
+
+fn parse_planes(joint: &Section<'_>) -> Result<Vec<JointPlane>, MicroError> {
+    let items = match joint.table.get("planes") {
+        None => return Ok(vec![JointPlane::horizontal()]),
+        Some(toml::Value::Array(items)) if items.is_empty() => {
+            return Ok(vec![JointPlane::horizontal()])
+        }
+        Some(toml::Value::Array(items)) => items,
+        Some(other) => {
+            return Err(MicroError::WrongType {
+                field: joint.field("planes"),
+                expected: "an array of tables ([[joint.planes]])",
+                found: other.type_str(),
+            })
+        }
+    };
+    let mut planes = Vec::with_capacity(items.len());
+    for (k, item) in items.iter().enumerate() {
+        let name = format!("{}[{k}]", joint.field("planes"));
+        let table = match item {
+            toml::Value::Table(table) => table,
+            other => {
+                return Err(MicroError::WrongType {
+                    field: name,
+                    expected: "a table",
+                    found: other.type_str(),
+                })
+            }
+        };
+        let plane = Section { name, table };
+        plane.reject_unknown(PLANE_KEYS)?;
+        planes.push(JointPlane {
+            point: plane.point("point")?,
+            dip: plane.required("dip", Dimension::Angle)?,
+            dip_direction: plane.or_default("dip_direction", Dimension::Angle, 0.0)?,
+            extent: plane.optional("extent", Dimension::Length)?,
+        });
+    }
+    Ok(planes)
+}
+
+impl JointSection {
+    /// Checks every physical constraint that does not depend on the
+    /// dimension (that is [`JointSection::joints`]'s).
+    pub fn validate(&self) -> Result<(), MicroError> {
+        positive("joint.kn_min", self.kn_min, "Pa/m")?;
+        non_negative("joint.B", self.b, "1/m")?;
+        positive("joint.ks", self.ks, "Pa/m")?;
+        non_negative("joint.mu", self.mu, "")?;
+        acute("joint.dilation", self.dilation)?;
+        positive("joint.lambda", self.lambda, "")?;
+        if let Some(b) = &self.bond {
+            // The kernel redraws strengths at or below zero, which a zero mean
+            // would never leave.
+            positive("joint.tensile_strength_mean", b.tensile_mean, "Pa")?;
+            non_negative("joint.tensile_strength_std", b.tensile_std, "Pa")?;
+            positive("joint.cohesion_mean", b.cohesion_mean, "Pa")?;
+            non_negative("joint.cohesion_std", b.cohesion_std, "Pa")?;
+            acute("joint.friction_angle", b.friction_angle)?;
+        }
+        require(
+            !self.planes.is_empty(),
+            "joint.planes",
+            "[]".to_string(),
+            "needs a plane (leave planes out for one horizontal plane through the centre)",
+        )?;
+        for (k, p) in self.planes.iter().enumerate() {
+            let field = |key: &str| format!("joint.planes[{k}].{key}");
+            if let Some(x) = &p.point {
+                point_length(&field("point"), x.len())?;
+                for (i, &c) in x.iter().enumerate() {
+                    let at = format!("{}[{i}]", field("point"));
+                    require(c.is_finite(), &at, with_unit(c, "m"), "must be finite")?;
+                }
+            }
+            require(
+                (-FRAC_PI_2..=FRAC_PI_2).contains(&p.dip),
+                &field("dip"),
+                degrees(p.dip),
+                "must satisfy -90 deg <= dip <= 90 deg (0 to 90 deg in 3D)",
+            )?;
+            require(
+                (0.0..TAU).contains(&p.dip_direction),
+                &field("dip_direction"),
+                degrees(p.dip_direction),
+                "must satisfy 0 deg <= dip direction < 360 deg",
+            )?;
+            if let Some(e) = p.extent {
+                positive(&field("extent"), e, "m")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The kernel's smooth-joint parameters; a bonded joint draws its
+    /// strengths from `seed`.
+    pub fn params(&self, seed: u64) -> JointParams {
+        JointParams {
+            normal_stiffness: self.kn_min,
+            closure_rate: self.b,
+            shear_stiffness: self.ks,
+            friction: self.mu,
+            dilation: self.dilation,
+            radius_multiplier: self.lambda,
+            bond: self.bond.as_ref().map(|b| JointBond {
+                tensile: Strength {
+                    mean: b.tensile_mean,
+                    std: b.tensile_std,
+                },
+                cohesion: Strength {
+                    mean: b.cohesion_mean,
+                    std: b.cohesion_std,
+                },
+                friction_angle: b.friction_angle,
+                seed,
+            }),
+            update: self.update,
+        }
+    }
+
+    /// The planes as kernel joints in `S`'s dimension, each point taken
+    /// relative to the specimen centre `centre` (genesis centres a specimen
+    /// on the origin). A plane the dimension cannot hold is refused naming
+    /// it: a point with the other dimension's coordinates, a dip below 0 in
+    /// 3D, a dip direction in 2D.
+    pub fn joints<S: Space>(&self, centre: S::V, seed: u64) -> Result<Vec<Joint<S>>, MicroError> {
+        self.validate()?;
+        let params = self.params(seed);
+        let dim = S::DIM;
+        let mut joints = Vec::with_capacity(self.planes.len());
+        for (k, p) in self.planes.iter().enumerate() {
+            let field = |key: &str| format!("joint.planes[{k}].{key}");
+            let offset = match &p.point {
+                None => S::V::zero(),
+                Some(x) => {
+                    require(
+                        x.len() == dim,
+                        &field("point"),
+                        format!("{} coordinates", x.len()),
+                        &format!("a {dim}D specimen needs {dim}"),
+                    )?;
+                    S::V::from_fn(|i| x[i])
+                }
+            };
+            if dim == 2 {
+                require(
+                    p.dip_direction == 0.0,
+                    &field("dip_direction"),
+                    degrees(p.dip_direction),
+                    "a 2D specimen has no dip direction; remove it",
+                )?;
+            } else {
+                require(
+                    p.dip >= 0.0,
+                    &field("dip"),
+                    degrees(p.dip),
+                    "must satisfy 0 deg <= dip <= 90 deg in 3D",
+                )?;
+            }
+            let joint = Joint::from_dip(centre + offset, p.dip, p.dip_direction, p.extent, params)
+                .map_err(|e| refused(k, e))?;
+            joints.push(joint);
+        }
+        Ok(joints)
+    }
+
+    fn write_toml(&self, out: &mut String) {
+        out.push_str("\n[joint]\n");
+        line(out, "kn_min", num(self.kn_min));
+        line(out, "B", num(self.b));
+        line(out, "ks", num(self.ks));
+        line(out, "mu", num(self.mu));
+        line(out, "dilation", angle(self.dilation));
+        line(out, "lambda", num(self.lambda));
+        line(out, "update", word(name_of(UPDATES, &self.update)));
+        line(out, "rule", word(name_of(RULES, &self.rule)));
+        if let Some(b) = &self.bond {
+            line(out, "tensile_strength_mean", num(b.tensile_mean));
+            line(out, "tensile_strength_std", num(b.tensile_std));
+            line(out, "cohesion_mean", num(b.cohesion_mean));
+            line(out, "cohesion_std", num(b.cohesion_std));
+            line(out, "friction_angle", angle(b.friction_angle));
+        }
+        for p in &self.planes {
+            out.push_str("\n[[joint.planes]]\n");
+            if let Some(x) = &p.point {
+                let coordinates = x.iter().map(|&c| toml::Value::Float(c)).collect();
+                line(out, "point", toml::Value::Array(coordinates).to_string());
+            }
+            line(out, "dip", angle(p.dip));
+            line(out, "dip_direction", angle(p.dip_direction));
+            if let Some(e) = p.extent {
+                line(out, "extent", num(e));
+            }
+        }
+    }
+}
+
+/// A kernel refusal of plane `k`, its field named as the file names it
+/// (`joint.dip` is `joint.planes[k].dip`; parameter fields keep their name).
+fn refused(k: usize, e: crate::error::Error) -> MicroError {
+    let field = e.field().unwrap_or("joint").to_string();
+    let field = match field.strip_prefix("joint.") {
+        Some(key @ ("point" | "normal" | "dip" | "dip_direction" | "extent")) => {
+            format!("joint.planes[{k}].{key}")
+        }
+        _ => field,
+    };
+    let reason = match e {
+        crate::error::Error::InvalidArgument { reason, .. } => reason,
+        other => other.to_string(),
+    };
+    MicroError::Refused { field, reason }
 }
 
 fn s_field(s: &Specimen, key: &str) -> Option<f64> {
@@ -623,13 +1097,19 @@ mod tests {
 
     const TABLE2: &str = include_str!("../calib/examples/table2.toml");
 
-    /// table2.toml with one line replaced (or removed when `new` is empty).
+    /// table2.toml with one line replaced (or removed when `new` is empty):
+    /// the first that starts with `old_prefix`, so `mu` is the ball friction
+    /// of [micro], not the joint's.
     fn edited(old_prefix: &str, new: &str) -> String {
+        edited_in(TABLE2, old_prefix, new)
+    }
+
+    fn edited_in(text: &str, old_prefix: &str, new: &str) -> String {
         let mut found = false;
-        let lines: Vec<String> = TABLE2
+        let lines: Vec<String> = text
             .lines()
             .filter_map(|l| {
-                if l.starts_with(old_prefix) {
+                if !found && l.starts_with(old_prefix) {
                     found = true;
                     (!new.is_empty()).then(|| new.to_string())
                 } else {
@@ -665,6 +1145,21 @@ mod tests {
         assert_eq!(p.local_damping, 0.7);
         assert_eq!(p.porosity, 0.36);
         assert_eq!(p.seed, 1);
+        assert_eq!(
+            p.joint,
+            Some(JointSection {
+                kn_min: 4e9,
+                b: 31e3,
+                ks: 1e9,
+                mu: 0.5,
+                dilation: 0.0,
+                lambda: 1.0,
+                update: ClosureUpdate::Exact,
+                rule: JointRule::Jsc,
+                bond: None,
+                planes: vec![JointPlane::horizontal()],
+            })
+        );
         assert_eq!(
             p.specimen,
             Specimen {
@@ -928,5 +1423,402 @@ mod tests {
         let mut p = MicroParams::from_toml_str(TABLE2).unwrap();
         p.specimen.diameter = None;
         assert_eq!(p.validate().unwrap_err().field(), Some("specimen.diameter"));
+    }
+
+    /// table2.toml with its [joint] section replaced by `section`.
+    fn with_joint(section: &str) -> String {
+        let (start, end) = (
+            TABLE2.find("[joint]").unwrap(),
+            TABLE2.find("[specimen]").unwrap(),
+        );
+        format!("{}{section}\n{}", &TABLE2[..start], &TABLE2[end..])
+    }
+
+    const FULL_JOINT: &str = r#"[joint]
+kn_min = "4.0 GPa/m"
+B = "31.0 1/mm"
+ks = "1.0 GPa/m"
+mu = 0.5
+dilation = "27.5 deg"
+lambda = 0.8
+update = "forward"
+rule = "regular"
+tensile_strength_mean = "5 MPa"
+tensile_strength_std = "1 MPa"
+cohesion_mean = "6 MPa"
+cohesion_std = "1.5 MPa"
+friction_angle = "30 deg"
+
+[[joint.planes]]
+point = ["0 mm", "10 mm", "-5 mm"]
+dip = "60 deg"
+dip_direction = "135 deg"
+extent = "20 mm"
+
+[[joint.planes]]
+dip = "-30 deg"
+"#;
+
+    fn joint_of(text: &str) -> JointSection {
+        MicroParams::from_toml_str(text).unwrap().joint.unwrap()
+    }
+
+    #[test]
+    fn joint_section_parses_to_exact_si() {
+        let j = joint_of(&with_joint(FULL_JOINT));
+        assert_eq!((j.kn_min, j.b, j.ks, j.mu), (4e9, 31e3, 1e9, 0.5));
+        assert_eq!(j.dilation, 27.5f64.to_radians());
+        assert_eq!(j.lambda, 0.8);
+        assert_eq!(j.update, ClosureUpdate::Forward);
+        assert_eq!(j.rule, JointRule::Regular);
+        assert_eq!(
+            j.bond,
+            Some(JointBondSection {
+                tensile_mean: 5e6,
+                tensile_std: 1e6,
+                cohesion_mean: 6e6,
+                cohesion_std: 1.5e6,
+                friction_angle: 30f64.to_radians(),
+            })
+        );
+        assert_eq!(
+            j.planes,
+            vec![
+                JointPlane {
+                    point: Some(vec![0.0, 0.01, -5e-3]),
+                    dip: 60f64.to_radians(),
+                    dip_direction: 135f64.to_radians(),
+                    extent: Some(0.02),
+                },
+                JointPlane {
+                    point: None,
+                    dip: -30f64.to_radians(),
+                    dip_direction: 0.0,
+                    extent: None,
+                },
+            ]
+        );
+        // Without the optional keys: the SJCM, no dilation, unbonded, exact, JSC, one horizontal plane.
+        let j = joint_of(&with_joint(
+            "[joint]\nkn_min = \"10 GPa/m\"\nks = \"2 GPa/m\"\nmu = 0.5\n",
+        ));
+        assert_eq!((j.b, j.dilation, j.lambda), (0.0, 0.0, 1.0));
+        assert_eq!((j.update, j.rule), (ClosureUpdate::Exact, JointRule::Jsc));
+        assert_eq!((j.bond, j.planes), (None, vec![JointPlane::horizontal()]));
+        // No [joint] at all: an intact specimen.
+        let start = TABLE2.find("[joint]").unwrap();
+        let end = TABLE2.find("[specimen]").unwrap();
+        let intact = format!("{}{}", &TABLE2[..start], &TABLE2[end..]);
+        assert_eq!(MicroParams::from_toml_str(&intact).unwrap().joint, None);
+    }
+
+    #[test]
+    fn joint_section_becomes_kernel_joints() {
+        let j = joint_of(&with_joint(FULL_JOINT));
+        let p = j.params(9);
+        assert_eq!(
+            (
+                p.normal_stiffness,
+                p.closure_rate,
+                p.shear_stiffness,
+                p.friction
+            ),
+            (4e9, 31e3, 1e9, 0.5)
+        );
+        assert_eq!(
+            (p.radius_multiplier, p.update),
+            (0.8, ClosureUpdate::Forward)
+        );
+        let bond = p.bond.unwrap();
+        assert_eq!(
+            (bond.tensile.mean, bond.cohesion.std, bond.seed),
+            (5e6, 1.5e6, 9)
+        );
+        p.validate("joint").unwrap();
+
+        // 3D: the first plane is a patch off the centre; the second dips below 0, which 3D refuses.
+        let mut first = j.clone();
+        first.planes.truncate(1);
+        let centre = crate::Vec3([1.0, 2.0, 3.0]);
+        let joints = first.joints::<crate::D3>(centre, 9).unwrap();
+        let (dip, dd) = (60f64.to_radians(), 135f64.to_radians());
+        let want =
+            Joint::<crate::D3>::from_dip(crate::Vec3([1.0, 2.01, 2.995]), dip, dd, Some(0.02), p)
+                .unwrap();
+        assert_eq!(joints, vec![want]);
+        let err = j.joints::<crate::D3>(centre, 9).unwrap_err();
+        assert_eq!(err.field(), Some("joint.planes[1].dip"), "{err}");
+        // 2D: three coordinates and a dip direction do not fit a plane section.
+        let err = j
+            .joints::<crate::D2>(crate::Vec2([0.0, 0.0]), 9)
+            .unwrap_err();
+        assert_eq!(err.field(), Some("joint.planes[0].point"), "{err}");
+        assert!(err.to_string().contains("a 2D specimen needs 2"), "{err}");
+        let mut flat = j.clone();
+        flat.planes[0].point = Some(vec![0.0, 0.01]);
+        let err = flat
+            .joints::<crate::D2>(crate::Vec2([0.0, 0.0]), 9)
+            .unwrap_err();
+        assert_eq!(err.field(), Some("joint.planes[0].dip_direction"), "{err}");
+        flat.planes[0].dip_direction = 0.0;
+        let joints = flat
+            .joints::<crate::D2>(crate::Vec2([0.0, 0.0]), 9)
+            .unwrap();
+        assert_eq!(joints[0].point, crate::Vec2([0.0, 0.01]));
+        // The implied plane is horizontal: normal along the loading axis (y in 2D, z in 3D).
+        let table2 = MicroParams::from_toml_str(TABLE2).unwrap().joint.unwrap();
+        let j2 = table2
+            .joints::<crate::D2>(crate::Vec2([0.0, 0.0]), 1)
+            .unwrap();
+        assert_eq!(
+            (j2[0].normal, j2[0].extent),
+            (crate::Vec2([0.0, 1.0]), None)
+        );
+        let j3 = table2
+            .joints::<crate::D3>(crate::Vec3([0.0; 3]), 1)
+            .unwrap();
+        assert_eq!(j3[0].normal, crate::Vec3([0.0, 0.0, 1.0]));
+        assert_eq!(j3[0].params, table2.params(1));
+    }
+
+    #[test]
+    fn joint_missing_key_is_named() {
+        let full = with_joint(FULL_JOINT);
+        for (key, field) in [
+            ("kn_min", "joint.kn_min"),
+            ("ks", "joint.ks"),
+            ("mu", "joint.mu"),
+        ] {
+            // The joint's line, not [micro]'s: edit from [joint] on.
+            let at = full.find("[joint]").unwrap();
+            let text = format!("{}{}", &full[..at], edited_in(&full[at..], key, ""));
+            let err = err_of(&text);
+            assert!(matches!(err, MicroError::MissingKey { .. }), "{err}");
+            assert_eq!(err.field(), Some(field), "{err}");
+        }
+        let err = err_of(&full.replace("dip = \"-30 deg\"", ""));
+        assert_eq!(err.field(), Some("joint.planes[1].dip"), "{err}");
+        assert!(err.to_string().contains("joint.planes[1].dip"), "{err}");
+
+        // A bonded joint needs both means; a bond's other keys without them would go unused.
+        let err = err_of(&full.replace("cohesion_mean = \"6 MPa\"", ""));
+        assert_eq!(err.field(), Some("joint.cohesion_mean"), "{err}");
+        let err = err_of(&full.replace("tensile_strength_mean = \"5 MPa\"", ""));
+        assert_eq!(err.field(), Some("joint.tensile_strength_mean"), "{err}");
+        let err = err_of(&with_joint(
+            "[joint]\nkn_min = \"4 GPa/m\"\nks = \"1 GPa/m\"\nmu = 0.5\ncohesion_std = \"1 MPa\"\n",
+        ));
+        assert_eq!(err.field(), Some("joint.tensile_strength_mean"), "{err}");
+        assert!(
+            err.to_string().contains("joint.cohesion_std is given"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn joint_wrong_unit_is_named() {
+        let full = with_joint(FULL_JOINT);
+        let cases = [
+            (
+                "kn_min = \"4.0 GPa/m\"",
+                "kn_min = \"4.0 GPa\"",
+                "joint.kn_min",
+            ),
+            ("B = \"31.0 1/mm\"", "B = \"31.0 mm\"", "joint.B"),
+            ("ks = \"1.0 GPa/m\"", "ks = \"1.0 GPa/furlong\"", "joint.ks"),
+            (
+                "dilation = \"27.5 deg\"",
+                "dilation = 0.48",
+                "joint.dilation",
+            ),
+            (
+                "\"10 mm\", \"-5 mm\"",
+                "\"10 MPa\", \"-5 mm\"",
+                "joint.planes[0].point[1]",
+            ),
+            (
+                "extent = \"20 mm\"",
+                "extent = \"20 deg\"",
+                "joint.planes[0].extent",
+            ),
+            ("dip = \"-30 deg\"", "dip = -0.5", "joint.planes[1].dip"),
+        ];
+        for (old, new, field) in cases {
+            assert!(full.contains(old), "{old}");
+            let err = err_of(&full.replace(old, new));
+            assert!(matches!(err, MicroError::Unit(_)), "{new}: {err}");
+            assert_eq!(err.field(), Some(field), "{new}: {err}");
+            assert!(err.to_string().starts_with(field), "{new}: {err}");
+        }
+        let err = err_of(&full.replace("B = \"31.0 1/mm\"", "B = \"31.0 mm\""));
+        assert_eq!(
+            err.to_string(),
+            "joint.B: unit 'mm' is a length, expected an inverse length such as '1/mm'"
+        );
+    }
+
+    #[test]
+    fn joint_ranges_are_enforced() {
+        let full = with_joint(FULL_JOINT);
+        let cases = [
+            (
+                "kn_min = \"4.0 GPa/m\"",
+                "kn_min = \"0 GPa/m\"",
+                "joint.kn_min",
+            ),
+            ("B = \"31.0 1/mm\"", "B = \"-1 1/mm\"", "joint.B"),
+            ("ks = \"1.0 GPa/m\"", "ks = \"-1 GPa/m\"", "joint.ks"),
+            ("mu = 0.5\n", "mu = -0.5\n", "joint.mu"),
+            (
+                "dilation = \"27.5 deg\"",
+                "dilation = \"90 deg\"",
+                "joint.dilation",
+            ),
+            ("lambda = 0.8", "lambda = 0", "joint.lambda"),
+            (
+                "update = \"forward\"",
+                "update = \"backward\"",
+                "joint.update",
+            ),
+            ("rule = \"regular\"", "rule = \"JSC\"", "joint.rule"),
+            (
+                "cohesion_mean = \"6 MPa\"",
+                "cohesion_mean = \"0 MPa\"",
+                "joint.cohesion_mean",
+            ),
+            (
+                "friction_angle = \"30 deg\"",
+                "friction_angle = \"-1 deg\"",
+                "joint.friction_angle",
+            ),
+            (
+                "dip = \"60 deg\"",
+                "dip = \"95 deg\"",
+                "joint.planes[0].dip",
+            ),
+            (
+                "dip = \"-30 deg\"",
+                "dip = \"-90.5 deg\"",
+                "joint.planes[1].dip",
+            ),
+            (
+                "dip_direction = \"135 deg\"",
+                "dip_direction = \"360 deg\"",
+                "joint.planes[0].dip_direction",
+            ),
+            (
+                "extent = \"20 mm\"",
+                "extent = \"0 mm\"",
+                "joint.planes[0].extent",
+            ),
+            (
+                "point = [\"0 mm\", ",
+                "point = [\"0 mm\", \"0 mm\", ",
+                "joint.planes[0].point",
+            ),
+        ];
+        for (old, new, field) in cases {
+            assert!(full.contains(old), "{old}");
+            let err = err_of(&full.replace(old, new));
+            assert!(matches!(err, MicroError::OutOfRange { .. }), "{new}: {err}");
+            assert_eq!(err.field(), Some(field), "{new}: {err}");
+        }
+        let err = err_of(&full.replace("dip = \"60 deg\"", "dip = \"95 deg\""));
+        assert_eq!(
+            err.to_string(),
+            "joint.planes[0].dip = 95 deg: must satisfy -90 deg <= dip <= 90 deg (0 to 90 deg in 3D)"
+        );
+        // Boundary values that are allowed.
+        for (old, new) in [
+            ("dip = \"60 deg\"", "dip = \"90 deg\""),
+            ("dip = \"-30 deg\"", "dip = \"-90 deg\""),
+            ("B = \"31.0 1/mm\"", "B = 0"),
+            ("mu = 0.5\n", "mu = 0\n"),
+            ("dilation = \"27.5 deg\"", "dilation = \"89.9 deg\""),
+            (
+                "dip_direction = \"135 deg\"",
+                "dip_direction = \"359.9 deg\"",
+            ),
+        ] {
+            MicroParams::from_toml_str(&full.replace(old, new)).unwrap();
+        }
+    }
+
+    #[test]
+    fn joint_unknown_keys_and_wrong_types_are_named() {
+        let full = with_joint(FULL_JOINT);
+        let err = err_of(&full.replace("kn_min =", "kn_mn ="));
+        assert_eq!(
+            err.to_string(),
+            "unknown key 'joint.kn_mn'; did you mean 'joint.kn_min'?"
+        );
+        let err = err_of(&full.replace("dip = \"-30 deg\"", "dipp = \"-30 deg\""));
+        assert_eq!(err.field(), Some("joint.planes[1].dipp"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("did you mean 'joint.planes[1].dip'"),
+            "{err}"
+        );
+        let err = err_of(&TABLE2.replace("[joint]", "[jiont]"));
+        assert_eq!(err.field(), Some("jiont"), "{err}");
+        assert!(err.to_string().contains("did you mean 'joint'"), "{err}");
+
+        let start = TABLE2.find("[joint]").unwrap();
+        let end = TABLE2.find("[specimen]").unwrap();
+        let err = err_of(&format!(
+            "joint = 3\n{}{}",
+            &TABLE2[..start],
+            &TABLE2[end..]
+        ));
+        assert!(matches!(err, MicroError::WrongType { .. }), "{err}");
+        assert_eq!(err.field(), Some("joint"), "{err}");
+        let err = err_of(&TABLE2.replace("mu = 0.5 ", "mu = 0.5\nplanes = 3 "));
+        assert_eq!(err.field(), Some("joint.planes"), "{err}");
+        let err = err_of(&full.replace(
+            "point = [\"0 mm\", \"10 mm\", \"-5 mm\"]",
+            "point = \"0 mm\"",
+        ));
+        assert_eq!(err.field(), Some("joint.planes[0].point"), "{err}");
+        let err = err_of(&full.replace("rule = \"regular\"", "rule = 1"));
+        assert_eq!(err.field(), Some("joint.rule"), "{err}");
+        let err = err_of(&TABLE2.replace("mu = 0.5 ", "mu = 0.5\nplanes = [1] "));
+        assert_eq!(err.field(), Some("joint.planes[0]"), "{err}");
+    }
+
+    #[test]
+    fn joint_round_trip() {
+        let p = MicroParams::from_toml_str(&with_joint(FULL_JOINT)).unwrap();
+        let text = p.to_toml_string();
+        assert_eq!(MicroParams::from_toml_str(&text).unwrap(), p, "{text}");
+        let mut q = p.clone();
+        let j = q.joint.as_mut().unwrap();
+        j.kn_min = 1.0 / 3.0 * 1e10;
+        j.dilation = 0.1;
+        j.update = ClosureUpdate::Exact;
+        j.rule = JointRule::Jsc;
+        j.bond = None;
+        j.planes = vec![JointPlane {
+            point: Some(vec![1e-3 / 3.0, 0.0]),
+            ..JointPlane::horizontal()
+        }];
+        q.validate().unwrap();
+        let text = q.to_toml_string();
+        assert_eq!(MicroParams::from_toml_str(&text).unwrap(), q, "{text}");
+        q.joint = None;
+        let text = q.to_toml_string();
+        assert!(!text.contains("joint"), "{text}");
+        assert_eq!(MicroParams::from_toml_str(&text).unwrap(), q, "{text}");
+    }
+
+    #[test]
+    fn validate_catches_a_joint_built_in_code() {
+        let mut p = MicroParams::from_toml_str(TABLE2).unwrap();
+        let j = p.joint.as_mut().unwrap();
+        j.planes.clear();
+        assert_eq!(p.validate().unwrap_err().field(), Some("joint.planes"));
+        let mut p = MicroParams::from_toml_str(TABLE2).unwrap();
+        p.joint.as_mut().unwrap().planes[0].point = Some(vec![0.0, f64::NAN]);
+        let err = p.validate().unwrap_err();
+        assert_eq!(err.field(), Some("joint.planes[0].point[1]"), "{err}");
     }
 }

@@ -16,14 +16,15 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// Table 2 with the line starting with `old` replaced by `new` (removed when `new` is empty).
+/// Table 2 with the first line starting with `old` replaced by `new` (removed when `new` is empty): the
+/// first, so that `mu` is the ball friction of [micro] and not the joint's.
 fn edited(text: &str, old: &str, new: &str) -> String {
-    assert!(
-        text.lines().any(|l| l.starts_with(old)),
-        "no line starts with {old}"
-    );
+    let Some(at) = text.lines().position(|l| l.starts_with(old)) else {
+        panic!("no line starts with {old}");
+    };
     text.lines()
-        .filter_map(|l| match l.starts_with(old) {
+        .enumerate()
+        .filter_map(|(k, l)| match k == at {
             true => (!new.is_empty()).then(|| new.to_string()),
             false => Some(l.to_string()),
         })

@@ -16,7 +16,8 @@ use crate::rng::Rng;
 use crate::space::{Space, Vector};
 
 /// How the normal stress follows the closure from one step to the next.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 #[repr(C)]
 pub enum ClosureUpdate {
     /// The closed-form solution of the MSJCM law: no timestep error.
