@@ -1173,6 +1173,32 @@ mod tests {
     }
 
     #[test]
+    fn fig6_parses_to_exact_si() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/fig6.toml");
+        let p = MicroParams::from_path(&path).unwrap();
+        assert_eq!((p.d_min, p.m_r, p.mu), (1e-3, 1.5, 0.5));
+        assert_eq!((p.e_c, p.ebar_c, p.k_r, p.kbar_r), (1.2e9, 1.2e9, 2.5, 2.5));
+        assert_eq!((p.bond_tensile_mean, p.bond_tensile_std), (5e6, 1e6));
+        assert_eq!((p.bond_cohesion_mean, p.bond_cohesion_std), (5e6, 1e6));
+        assert_eq!((p.density, p.porosity), (2650.0, 0.16));
+        assert_eq!(
+            (p.specimen.shape, p.specimen.width, p.specimen.height),
+            (Shape::Rectangle, Some(0.1), 0.05)
+        );
+        let j = p.joint.unwrap();
+        assert_eq!((j.kn_min, j.b, j.ks, j.mu), (10e9, 0.0, 2e9, 0.5));
+        assert_eq!((j.rule, &j.bond), (JointRule::Jsc, &None));
+        let joints = j
+            .joints::<crate::D2>(crate::Vec2([0.0, 0.0]), p.seed)
+            .unwrap();
+        assert_eq!(joints.len(), 1);
+        assert_eq!(
+            (joints[0].point, joints[0].normal),
+            (crate::Vec2([0.0, 0.0]), crate::Vec2([0.0, 1.0]))
+        );
+    }
+
+    #[test]
     fn from_path_reads_shipped_file() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
         let p = MicroParams::from_path(&path).unwrap();
