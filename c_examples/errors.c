@@ -135,6 +135,45 @@ static void settings(rd_world *world) {
            "rd_world_set_wall_servo(unknown index)");
 }
 
+static void joints(rd_world *world) {
+    rd_joint_params joint;
+    rd_joint_contact contacts[1];
+    double centre[2] = {0.0, 0.0}, above[2] = {0.0, 1.0}, centre_3d[3] = {0.0, 0.0, 0.0};
+    size_t index = 99, count = 99;
+    expect(rd_world_add_joint(world, centre, 2, 0.0, 0.0, 0.0, &index), RD_INVALID_ARGUMENT, "joint.params",
+           "rd_world_add_joint(before the parameters)");
+    expect(rd_joint_params_default(&joint), RD_OK, NULL, "rd_joint_params_default");
+    joint.struct_size = 8;
+    expect(rd_world_set_smooth_joint(world, &joint), RD_INVALID_ARGUMENT, "struct_size",
+           "rd_world_set_smooth_joint(unknown struct_size)");
+    expect(rd_joint_params_default(&joint), RD_OK, NULL, "rd_joint_params_default");
+    joint.update = 7;
+    expect(rd_world_set_smooth_joint(world, &joint), RD_INVALID_ARGUMENT, "joint.update",
+           "rd_world_set_smooth_joint(update 7)");
+    joint.update = RD_CLOSURE_EXACT;
+    joint.dilation_rad = 2.0;
+    expect(rd_world_set_smooth_joint(world, &joint), RD_INVALID_ARGUMENT, "joint.dilation",
+           "rd_world_set_smooth_joint(psi > 90 deg)");
+    joint.dilation_rad = 0.0;
+    expect(rd_world_set_smooth_joint(world, &joint), RD_OK, NULL, "rd_world_set_smooth_joint");
+    expect(rd_world_set_joint_rule(world, 5), RD_INVALID_ARGUMENT, "joint.rule", "rd_world_set_joint_rule(5)");
+    expect(rd_world_add_joint(world, centre, 2, 0.0, 0.0, 0.0, NULL), RD_NULL_ARGUMENT, "index_out is NULL",
+           "rd_world_add_joint(index_out NULL)");
+    expect(rd_world_add_joint(world, centre_3d, 3, 0.0, 0.0, 0.0, &index), RD_INVALID_ARGUMENT, "exactly 2",
+           "rd_world_add_joint(3D point)");
+    expect(rd_world_add_joint(world, centre, 2, 2.0, 0.0, 0.0, &index), RD_INVALID_ARGUMENT, "joint.dip",
+           "rd_world_add_joint(dip > 90 deg)");
+    expect(rd_world_add_joint(world, centre, 2, 0.0, 0.0, NAN, &index), RD_INVALID_ARGUMENT, "joint.extent",
+           "rd_world_add_joint(NaN extent)");
+    expect(rd_world_add_joint(world, above, 2, 0.0, 0.0, 0.0, &index), RD_INVALID_ARGUMENT, "misses",
+           "rd_world_add_joint(above every ball)");
+    expect_true(index == 99, "a refused rd_world_add_joint hands back no index");
+    expect(rd_world_joint_contact_count(world, &count), RD_OK, NULL, "rd_world_joint_contact_count");
+    expect_true(count == 0, "a refused joint takes no contact");
+    expect(rd_world_get_joint_contacts(world, contacts, 1, NULL), RD_NULL_ARGUMENT, "count is NULL",
+           "rd_world_get_joint_contacts(count NULL)");
+}
+
 static void lists_and_cycle(rd_world *world) {
     rd_contact contact;
     size_t count = 99;
@@ -177,6 +216,7 @@ int main(void) {
     expect(rd_world_new(2, 1, &world), RD_OK, NULL, "rd_world_new");
     balls(world);
     settings(world);
+    joints(world);
     lists_and_cycle(world);
     rd_world_free(world);
     messages();

@@ -19,17 +19,19 @@
  *   their length must be exact: shorter is RD_BUFFER_TOO_SMALL, longer RD_INVALID_ARGUMENT (a 3D array
  *   passed to a 2D world). Fixed-size [3] fields of the report structs hold a 2D world in the xy plane:
  *   vectors use components 0 and 1, rotations component 2, the rest are 0.
- * - Lists of variable length (contacts, bonds, breaks) are copied into a caller array of `capacity`
- *   elements; `*count` is always set to the number available, and a capacity below it is
+ * - Lists of variable length (contacts, bonds, breaks, joint contacts) are copied into a caller array of
+ *   `capacity` elements; `*count` is always set to the number available, and a capacity below it is
  *   RD_BUFFER_TOO_SMALL with nothing written.
  * - Structs that start with `struct_size` grow by appending fields in later versions: fill a parameter
  *   struct with its rd_*_default function, and set `struct_size = sizeof(the struct)` in a result struct
  *   before passing it. A size the library does not know is RD_INVALID_ARGUMENT.
  * - SI units throughout (m, kg, s, Pa, N, rad).
  * - Contact models: the linear model and the parallel bond are set by rd_world_set_linear and
- *   rd_world_set_parallel_bond. The smooth-joint model and joints come as new functions
- *   (rd_world_set_smooth_joint, rd_world_add_joint) with a parameter struct of their own, so programs
- *   built against this header keep working.
+ *   rd_world_set_parallel_bond, the smooth joint by rd_world_set_smooth_joint (rd_joint_params), and joints
+ *   are added by rd_world_add_joint. The joint functions and structs were added to ABI version 1 without
+ *   changing anything that was there, so programs built against an earlier header keep working.
+ * - Enums that a caller passes in (rd_joint_rule, rd_closure_update) travel as uint32_t; a number that
+ *   names no enumerator is RD_INVALID_ARGUMENT.
  */
 
 
@@ -97,6 +99,35 @@ typedef enum {
   RD_BREAK_TENSION = 0,
   RD_BREAK_SHEAR = 1,
 } rd_break_mode;
+
+/**
+ * Which contacts a joint makes smooth joints; the argument of rd_world_set_joint_rule.
+ */
+typedef enum {
+  /**
+   * PFC's: a contact whose centre line crosses the joint, at installation and for every new contact.
+   */
+  RD_JOINT_REGULAR = 0,
+  /**
+   * Joint Sides Checking (Mehranpour & Kulatilake 2017): balls are marked by side when the joint is added,
+   * and every new contact between balls marked on opposite sides is a smooth joint.
+   */
+  RD_JOINT_JSC = 1,
+} rd_joint_rule;
+
+/**
+ * How the joint normal stress follows the closure; the `update` of rd_joint_params.
+ */
+typedef enum {
+  /**
+   * The closed form of the MSJCM law: no timestep error.
+   */
+  RD_CLOSURE_EXACT = 0,
+  /**
+   * `sigma += max(kn_min, B sigma) du` with the stress at the step's start (PFC-like).
+   */
+  RD_CLOSURE_FORWARD = 1,
+} rd_closure_update;
 
 /**
  * A parsed and checked micro-parameter file (the format of `calibrate measure`).
@@ -449,6 +480,118 @@ typedef struct {
   double sigma;
   double tau;
 } rd_bond_break;
+
+/**
+ * The smooth joint (SJCM) and the modified smooth joint of Mehranpour & Kulatilake (2017, eq. 3; MSJCM): it
+ * acts in the joint's fixed frame between two balls on opposite sides of a joint, on an area of a disk (3D)
+ * or strip (2D) of radius `lambda min(R1, R2)`, with normal stiffness per unit area `max(kn_min, B sigma_n)`
+ * (B = 0: the SJCM) and Coulomb friction `mu`. A bonded joint also carries tension and shear until its
+ * strengths, drawn per contact from normal distributions, are reached, and is unbonded after.
+ */
+typedef struct {
+  /**
+   * sizeof(rd_joint_params), set by rd_joint_params_default.
+   */
+  uint32_t struct_size;
+  /**
+   * Minimum normal stiffness per unit area k_n^J [Pa/m].
+   */
+  double kn_min;
+  /**
+   * Stiffening rate B^J [1/m]; 0 gives the SJCM's constant normal stiffness.
+   */
+  double B;
+  /**
+   * Shear stiffness per unit area k_s^J [Pa/m].
+   */
+  double ks;
+  /**
+   * Friction coefficient mu^J.
+   */
+  double mu;
+  /**
+   * Dilation angle psi [rad], below pi/2.
+   */
+  double dilation_rad;
+  /**
+   * Radius multiplier lambda of the joint area.
+   */
+  double lambda;
+  /**
+   * A bonded joint: its contacts that replace intact parallel bonds are glued with the strengths below
+   * (ignored when false).
+   */
+  bool bonded;
+  /**
+   * Tensile strength: mean and standard deviation [Pa].
+   */
+  double tensile_mean;
+  double tensile_std;
+  /**
+   * Cohesion: mean and standard deviation [Pa].
+   */
+  double cohesion_mean;
+  double cohesion_std;
+  /**
+   * Friction angle of the bond's shear strength [rad], below pi/2.
+   */
+  double friction_angle_rad;
+  /**
+   * Seed of the per-contact strength draws.
+   */
+  uint64_t seed;
+  /**
+   * An rd_closure_update.
+   */
+  uint32_t update;
+} rd_joint_params;
+
+/**
+ * A smooth-joint contact, touching or not.
+ */
+typedef struct {
+  /**
+   * The two balls; `force` is the one on ball_b.
+   */
+  uint64_t ball_a;
+  uint64_t ball_b;
+  /**
+   * The joint's index, as rd_world_add_joint returned it.
+   */
+  size_t joint;
+  /**
+   * Normal stress on the joint [Pa], compression positive.
+   */
+  double normal_stress;
+  /**
+   * Magnitude of the shear force [N].
+   */
+  double shear_force;
+  /**
+   * Closure along the joint normal since the balls first touched, dilation included [m].
+   */
+  double closure;
+  /**
+   * The contact's joint area [m^2] (2D: per unit thickness).
+   */
+  double area;
+  /**
+   * The balls have touched since the pair was listed; until then the contact carries nothing.
+   */
+  bool engaged;
+  /**
+   * Still bonded (a bonded joint's contact before its bond broke).
+   */
+  bool bonded;
+  /**
+   * Force on ball_b [N] (ball_a gets its negative).
+   */
+  double force[3];
+  /**
+   * Contact point [m].
+   */
+  double point[3];
+} rd_joint_contact;
 
 #ifdef __cplusplus
 extern "C" {
@@ -858,6 +1001,59 @@ rd_status rd_world_get_breaks(const rd_world *world,
                               rd_bond_break *out,
                               size_t capacity,
                               size_t *count);
+
+/**
+ * Fills `out` with placeholder joint parameters and its struct_size: Table 2 of Mehranpour & Kulatilake
+ * (2017) without stiffening (kn_min = 4e9 Pa/m, B = 0, ks = 1e9 Pa/m, mu = 0.5), no dilation, lambda = 1, the
+ * exact closure update, unbonded (for `bonded`: strengths 1 MPa without scatter, friction angle 0, seed 0).
+ */
+rd_status rd_joint_params_default(rd_joint_params *out);
+
+/**
+ * Sets the smooth-joint parameters of the joints added from now on (joints already added keep theirs). A
+ * value out of range is RD_INVALID_ARGUMENT naming its field (`joint.kn_min`).
+ */
+rd_status rd_world_set_smooth_joint(rd_world *world,
+                                    const rd_joint_params *params);
+
+/**
+ * Chooses the rule, an rd_joint_rule, that decides which contacts are smooth joints (RD_JOINT_REGULAR until
+ * set); only before the first joint is added, since the rule has already decided the contacts of a joint.
+ */
+rd_status rd_world_set_joint_rule(rd_world *world,
+                                  uint32_t rule);
+
+/**
+ * Adds a joint through `point` (`len` = `dim` doubles) [m] with the parameters of the last
+ * rd_world_set_smooth_joint, oriented as geologists give it [rad]: in 3D dip in [0, pi/2] and dip direction
+ * in [0, 2 pi) clockwise from north (+y), z up, so the upward normal is
+ * `(sin dip sin dd, sin dip cos dd, cos dip)`; in 2D dip in [-pi/2, pi/2] with the normal `(sin dip, cos dip)`
+ * and the dip direction ignored. `extent` > 0 bounds it to a patch of that radius around `point` (a disk in
+ * 3D, a segment of that half-length in 2D); `extent` <= 0 is a persistent plane. The balls are marked by side
+ * (for RD_JOINT_JSC), and the contacts and intact bonds the rule gives the joint become smooth joints free of
+ * stress (bonds they replace are retired without a break). A joint with balls on one side only is refused.
+ * `*index_out` receives the joint's index.
+ */
+rd_status rd_world_add_joint(rd_world *world,
+                             const double *point,
+                             size_t len,
+                             double dip,
+                             double dip_direction,
+                             double extent,
+                             size_t *index_out);
+
+/**
+ * Smooth-joint contacts, touching or not.
+ */
+rd_status rd_world_joint_contact_count(const rd_world *world, size_t *out);
+
+/**
+ * Copies the smooth-joint contacts, touching or not (see the preamble for `capacity` and `count`).
+ */
+rd_status rd_world_get_joint_contacts(const rd_world *world,
+                                      rd_joint_contact *out,
+                                      size_t capacity,
+                                      size_t *count);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -198,7 +198,7 @@ pub extern "C" fn rd_specimen_world(
                 AnySpecimen::D2(s) => AnyWorld::D2(s.world.clone()),
                 AnySpecimen::D3(s) => AnyWorld::D3(s.world.clone()),
             };
-            Ok(rd_world { inner })
+            Ok(rd_world::new(inner))
         })
     })
 }

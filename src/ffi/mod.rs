@@ -14,6 +14,9 @@
 mod lab;
 mod world;
 
+// Joints extend rd_world; declared after it, so the header lists them after the world's functions.
+mod joint;
+
 use std::cell::RefCell;
 use std::ffi::{c_char, CStr};
 use std::mem::{size_of, MaybeUninit};

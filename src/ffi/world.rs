@@ -1,5 +1,5 @@
 //! `rd_world`: a 2D or 3D world behind one opaque handle, its contact-model parameters, balls, walls, bonds,
-//! the cycle, and bulk state access for coupled hosts.
+//! the cycle, and bulk state access for coupled hosts (joints are in `joint.rs`).
 
 use super::{
     array_in, array_out, borrow, borrow_mut, check_length, copy_list, dispatch, embed,
@@ -9,6 +9,7 @@ use super::{
 use crate::ball::{BallSpec, Balls, Fixity};
 use crate::contact::linear::LinearParams;
 use crate::contact::parallel_bond::{BondParams, BreakMode, Strength};
+use crate::contact::smooth_joint::JointParams;
 use crate::error::Result;
 use crate::space::{Space, Vector, D2, D3};
 use crate::wall::Wall;
@@ -17,6 +18,17 @@ use crate::world::{Settings, World};
 /// A world of balls and walls, 2D or 3D as chosen by `rd_world_new`.
 pub struct rd_world {
     pub(crate) inner: AnyWorld,
+    /// The smooth-joint parameters of the joints added from now on (rd_world_set_smooth_joint).
+    pub(crate) joint_params: Option<JointParams>,
+}
+
+impl rd_world {
+    pub(crate) fn new(inner: AnyWorld) -> Self {
+        rd_world {
+            inner,
+            joint_params: None,
+        }
+    }
 }
 
 pub(crate) enum AnyWorld {
@@ -191,7 +203,7 @@ pub extern "C" fn rd_world_new(dim: u32, threads: usize, out: *mut *mut rd_world
                 3 => AnyWorld::D3(new_world(threads)?),
                 d => return Err(FfiError::invalid(format!("dim is {d}; it must be 2 or 3"))),
             };
-            Ok(rd_world { inner })
+            Ok(rd_world::new(inner))
         })
     })
 }
@@ -202,7 +214,7 @@ pub extern "C" fn rd_world_free(world: *mut rd_world) {
     free_handle(world)
 }
 
-fn world_ref<'a>(w: *const rd_world) -> FfiResult<&'a AnyWorld> {
+pub(crate) fn world_ref<'a>(w: *const rd_world) -> FfiResult<&'a AnyWorld> {
     Ok(&borrow(w, "world")?.inner)
 }
 
