@@ -1,10 +1,10 @@
 //! The C examples in `c_examples/`, compiled against `include/rockdem.h` with `-Wall -Wextra -Werror -pedantic`
 //! (the C files as C99 and again as C++17, `coupling.cpp` as C++17), linked with the libraries cargo built
-//! next to this test, run, and checked: against the closed form (restitution, uniform field) and against the
-//! Rust API (the uniaxial, biaxial and Brazilian tests give the same numbers to the last bit). When valgrind is on PATH every
-//! example also runs under it, on small inputs, and must show no error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1`
-//! (set by `.ci/run`) makes a missing valgrind a failure. Also: the libraries link nothing of the optimizer,
-//! and export every function the header declares.
+//! next to this test, run, and checked: against the closed form (restitution, uniform field, the MSJCM joint
+//! stress) and against the Rust API (the uniaxial, biaxial and Brazilian tests give the same numbers to the
+//! last bit). When valgrind is on PATH every example also runs under it, on small inputs, and must show no
+//! error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1` (set by `.ci/run`) makes a missing valgrind a failure.
+//! Also: the libraries link nothing of the optimizer, and export every function the header declares.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -309,6 +309,22 @@ fn coupling_moves_balls_as_the_field_implies() {
 }
 
 #[test]
+fn joint_stress_follows_the_msjcm_closed_form() {
+    let exe = build("joint.c", Lang::C99, Link::Static);
+    let out = run(&exe, &[]);
+    // The program checks 1e-9 itself and exits non-zero beyond; the test reads the numbers it printed.
+    for side in ["linear", "exponential"] {
+        let error = value(&out, &format!("relative_error_{side}"));
+        assert!(error <= 1e-9, "{side}: relative error {error}\n{out}");
+    }
+    // One point on each side of the knee of the MSJCM law at u = 1/B.
+    assert!(value(&out, "knee_linear") < 1.0, "{out}");
+    assert!(value(&out, "knee_exponential") > 1.0, "{out}");
+    assert!(out.contains(" 0 failed"), "{out}");
+    run_under_valgrind(&exe, &[]);
+}
+
+#[test]
 fn errors_are_reported_and_crash_nothing() {
     let exe = build("errors.c", Lang::C99, Link::Static);
     let out = run(&exe, &[]);
@@ -323,6 +339,7 @@ fn c_examples_compile_and_run_as_cpp17() {
     for (source, args) in [
         ("hello.c", vec![]),
         ("errors.c", vec![]),
+        ("joint.c", vec![]),
         ("ucs.c", vec![tiny.to_str().unwrap(), "2", "1"]),
         ("strength.c", vec![tiny.to_str().unwrap()]),
     ] {
