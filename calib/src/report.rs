@@ -143,14 +143,14 @@ fn stress_csv(curve: &[CurvePoint], area: f64) -> String {
 
 /// Stress in MPa against strain in percent, the way stress-strain curves are read.
 fn stress_series(label: String, curve: &[CurvePoint], area: f64) -> Series {
-    Series {
+    Series::new(
         label,
-        points: curve
+        curve
             .iter()
             .map(|p| (100.0 * p.axial_strain, p.force / area / 1e6))
             .collect(),
-        style: Style::Line,
-    }
+        Style::Line,
+    )
 }
 
 fn stress_chart(title: &str, series: &[Series]) -> String {
@@ -217,28 +217,27 @@ fn triaxial_files(t: &TriaxialOutput) -> Vec<(String, String)> {
     ));
     let (a, b) = envelope(t.friction_angle_deg, t.cohesion_pa);
     let top = t.runs.iter().map(|r| r.confining_pa).fold(0.0, f64::max);
-    let fit = Series {
-        label: format!(
+    let fit = Series::new(
+        format!(
             "fit: phi {:.1} deg, c {}, R^2 {:.3}",
             t.friction_angle_deg,
             mpa(t.cohesion_pa),
             t.fit_r2
         ),
-        points: [0.0, top]
+        [0.0, top]
             .iter()
             .map(|&s3| (s3 / 1e6, (a + b * s3) / 1e6))
             .collect(),
-        style: Style::Line,
-    };
-    let measured = Series {
-        label: "peaks".into(),
-        points: t
-            .runs
+        Style::Line,
+    );
+    let measured = Series::new(
+        "peaks",
+        t.runs
             .iter()
             .map(|r| (r.confining_pa / 1e6, r.peak_pa / 1e6))
             .collect(),
-        style: Style::Markers,
-    };
+        Style::Markers,
+    );
     let chart = Chart {
         title: "Mohr-Coulomb envelope",
         x_label: "confining stress sigma_3 (MPa)",
@@ -254,15 +253,14 @@ fn brazilian_files(b: &BrazilianOutput) -> Vec<(String, String)> {
     for p in &b.curve {
         csv += &format!("{},{},{}\n", p.step, p.axial_strain, p.force);
     }
-    let series = [Series {
-        label: format!("tensile strength {}", mpa(b.tensile_strength_pa)),
-        points: b
-            .curve
+    let series = [Series::new(
+        format!("tensile strength {}", mpa(b.tensile_strength_pa)),
+        b.curve
             .iter()
             .map(|p| (100.0 * p.axial_strain, p.force / 1e3))
             .collect(),
-        style: Style::Line,
-    }];
+        Style::Line,
+    )];
     let chart = Chart {
         title: "Brazilian test",
         x_label: "diametral strain (%)",
