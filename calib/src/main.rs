@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use rockdem::lab::LoadingOptions;
+use rockdem::lab::{ClosureOptions, LoadingOptions, ShearOptions};
+use rockdem_calib::joints::{self, RuleChoice};
 use rockdem_calib::measure::{self, Request, Test, DEFAULT_CONFINING};
 use rockdem_calib::progress::ProgressLine;
 use rockdem_calib::{report, Failure};
@@ -54,9 +55,23 @@ struct MeasureArgs {
     /// UCS only: run again at half the strain rate to show the loading is quasi-static.
     #[arg(long)]
     rate_check: bool,
-    /// Platen strain rate, e.g. "0.1 1/s" [default: the kernel's].
+    /// Platen strain rate, e.g. "0.1 1/s" [default: the kernel's] (not shear).
     #[arg(long)]
     strain_rate: Option<String>,
+    /// Closure and shear: the joint rule [default: the micro file's joint.rule]; both (shear only) shears the
+    /// same specimen under jsc and regular.
+    #[arg(long, value_enum)]
+    joint_rule: Option<RuleChoice>,
+    /// Shear: normal stresses, e.g. "0.5 MPa,1 MPa,2 MPa" [default: 1 MPa]; closure: the maximum stress
+    /// [default: 2 MPa].
+    #[arg(long)]
+    normal_stress: Option<String>,
+    /// Shear: the displacement at which a test stops, e.g. "3 mm" [default: the kernel's].
+    #[arg(long)]
+    shear_displacement: Option<String>,
+    /// Shear: the velocity of the upper box, e.g. "0.1 m/s" [default: the kernel's].
+    #[arg(long)]
+    shear_velocity: Option<String>,
 }
 
 fn main() -> ExitCode {
@@ -117,22 +132,71 @@ fn request(args: &MeasureArgs) -> Result<Request, Failure> {
     if args.rate_check && args.test != Test::Ucs {
         return Err(not_applicable("--rate-check", "ucs"));
     }
+    let joint_test = args.test.is_joint_test();
+    for (given, option) in [
+        (args.joint_rule.is_some(), "--joint-rule"),
+        (args.normal_stress.is_some(), "--normal-stress"),
+    ] {
+        if given && !joint_test {
+            return Err(Failure::Input(format!(
+                "{option} applies to the closure and shear tests only"
+            )));
+        }
+    }
+    for (given, option) in [
+        (
+            args.joint_rule == Some(RuleChoice::Both),
+            "--joint-rule both",
+        ),
+        (args.shear_displacement.is_some(), "--shear-displacement"),
+        (args.shear_velocity.is_some(), "--shear-velocity"),
+    ] {
+        if given && args.test != Test::Shear {
+            return Err(not_applicable(option, "shear"));
+        }
+    }
+    if args.strain_rate.is_some() && args.test == Test::Shear {
+        return Err(Failure::Input(
+            "--strain-rate does not apply to the shear test (its box moves at --shear-velocity)"
+                .into(),
+        ));
+    }
     let defaults = LoadingOptions::default();
     let strain_rate = match &args.strain_rate {
         Some(text) => measure::parse_strain_rate(text)?,
         None => defaults.strain_rate,
     };
+    let loading = LoadingOptions {
+        strain_rate,
+        ..defaults
+    };
+    let mut closure = ClosureOptions {
+        loading,
+        ..ClosureOptions::default()
+    };
+    let mut shear = ShearOptions::default();
+    match (&args.normal_stress, args.test) {
+        (Some(text), Test::Shear) => shear.normal_stresses = joints::parse_normal_stresses(text)?,
+        (Some(text), _) => closure.max_stress = joints::parse_max_stress(text)?,
+        (None, _) => {}
+    }
+    if let Some(text) = &args.shear_displacement {
+        shear.shear_displacement = joints::parse_shear_displacement(text)?;
+    }
+    if let Some(text) = &args.shear_velocity {
+        shear.shear_velocity = joints::parse_shear_velocity(text)?;
+    }
     Ok(Request {
         test: args.test,
         micro: args.micro.clone(),
         dim: args.dim,
         confining,
-        loading: LoadingOptions {
-            strain_rate,
-            ..defaults
-        },
+        loading,
         threads: args.threads,
         rate_check: args.rate_check,
+        joint_rule: args.joint_rule,
+        closure,
+        shear,
     })
 }
 

@@ -8,12 +8,15 @@ use std::time::Instant;
 use rockdem::genesis::{
     generate, GenesisOptions, GenesisReport, Material, Specimen, SpecimenShape,
 };
-use rockdem::lab::{brazilian, triaxial, uniaxial, CurvePoint, LoadingOptions};
+use rockdem::lab::{
+    brazilian, triaxial, uniaxial, ClosureOptions, CurvePoint, LoadingOptions, ShearOptions,
+};
 use rockdem::micro::MicroParams;
 use rockdem::units::{parse_quantity, Dimension};
 use rockdem::{Space, D2, D3};
 use serde::Serialize;
 
+use crate::joints::{self, ClosureOutput, RuleChoice, ShearOutput};
 use crate::progress::{describe, ProgressLine};
 use crate::report::nominal_mpa;
 use crate::Failure;
@@ -26,6 +29,11 @@ pub enum Test {
     Triaxial,
     /// Brazilian disc: tensile strength.
     Brazilian,
+    /// Normal closure of a horizontal joint at mid-height: the closure law's fit (needs [joint]).
+    Closure,
+    /// Direct shear of a horizontal joint at mid-height: stiffness, peak, residual, friction angle (needs
+    /// [joint]).
+    Shear,
 }
 
 impl Test {
@@ -34,7 +42,14 @@ impl Test {
             Test::Ucs => "ucs",
             Test::Triaxial => "triaxial",
             Test::Brazilian => "brazilian",
+            Test::Closure => "closure",
+            Test::Shear => "shear",
         }
+    }
+
+    /// The tests that cut the specimen with the micro file's joint.
+    pub fn is_joint_test(self) -> bool {
+        matches!(self, Test::Closure | Test::Shear)
     }
 }
 
@@ -52,9 +67,14 @@ pub struct Request {
     pub threads: usize,
     /// Run the UCS test again at half the strain rate, to show the loading is quasi-static.
     pub rate_check: bool,
+    /// The joint tests: which rule (`None`: the micro file's), the closure test's maximum stress and the shear
+    /// test's normal stresses, displacement and velocity (`shear.rule` is set from `joint_rule`).
+    pub joint_rule: Option<RuleChoice>,
+    pub closure: ClosureOptions,
+    pub shear: ShearOptions,
 }
 
-fn input(e: impl ToString) -> Failure {
+pub(crate) fn input(e: impl ToString) -> Failure {
     Failure::Input(e.to_string())
 }
 
@@ -93,7 +113,9 @@ pub struct Output {
     pub dim: usize,
     #[serde(flatten)]
     pub result: TestOutput,
-    pub strain_rate_per_s: f64,
+    /// The platens' strain rate; the shear test has none (its box moves at a velocity).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strain_rate_per_s: Option<f64>,
     /// The specimen as the test received it.
     pub balls: usize,
     pub contacts: usize,
@@ -110,6 +132,8 @@ pub enum TestOutput {
     Ucs(UcsOutput),
     Triaxial(TriaxialOutput),
     Brazilian(BrazilianOutput),
+    Closure(ClosureOutput),
+    Shear(ShearOutput),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -200,24 +224,30 @@ pub fn measure(req: &Request, progress: &mut ProgressLine) -> Result<Output, Fai
         Test::Brazilian => shape.brazilian_disc(),
         _ => shape,
     };
+    // Checked before genesis, which takes minutes in 3D.
+    let joint = match req.test.is_joint_test() {
+        true => Some(joints::JointTest::new(req, &micro, shape, progress)?),
+        false => None,
+    };
     let material = Material::from_micro(&micro);
     // from_micro has refused any dimension but 2 and 3.
     let mut output = if req.dim == 2 {
-        run::<D2>(req, &material, shape, progress)?
+        run::<D2>(req, &material, shape, joint.as_ref(), progress)?
     } else {
-        run::<D3>(req, &material, shape, progress)?
+        run::<D3>(req, &material, shape, joint.as_ref(), progress)?
     };
     output.wall_s = clock.elapsed().as_secs_f64();
     Ok(output)
 }
 
 /// What a test hands back: its part of the output and the steps it took.
-type TestRun = (TestOutput, u64);
+pub(crate) type TestRun = (TestOutput, u64);
 
 fn run<S: Space>(
     req: &Request,
     material: &Material,
     shape: SpecimenShape,
+    joint: Option<&joints::JointTest>,
     progress: &mut ProgressLine,
 ) -> Result<Output, Failure> {
     progress.note(&format!(
@@ -244,12 +274,17 @@ fn run<S: Space>(
         Test::Ucs => ucs(&specimen, &loading, req.rate_check, progress)?,
         Test::Triaxial => triaxial_runs(&specimen, &req.confining, &loading, progress)?,
         Test::Brazilian => brazilian_run(&specimen, &loading, progress)?,
+        Test::Closure | Test::Shear => {
+            // `measure` makes the joint test for exactly these two.
+            let joint = joint.ok_or_else(|| Failure::Run("no joint test".into()))?;
+            joint.run(&specimen, progress)?
+        }
     };
     Ok(Output {
         test: req.test.name(),
         dim: S::DIM,
         result,
-        strain_rate_per_s: req.loading.strain_rate,
+        strain_rate_per_s: (req.test != Test::Shear).then_some(req.loading.strain_rate),
         balls: specimen.world.balls().len(),
         contacts: specimen.world.contact_count(),
         bonds: specimen.world.bond_count(),

@@ -99,3 +99,15 @@ pub fn describe(label: &str, p: &Progress) -> String {
         p.peak / 1e6
     )
 }
+
+/// `shear jsc 1 MPa: step 12000  displacement 0.31 mm  shear stress 0.52 MPa  peak 0.60 MPa`: the shear test
+/// reports its displacement [m] where the others report strain.
+pub fn describe_shear(label: &str, p: &Progress) -> String {
+    format!(
+        "{label}: step {}  displacement {:.3} mm  shear stress {:.3} MPa  peak {:.3} MPa",
+        p.step,
+        1e3 * p.strain,
+        p.stress / 1e6,
+        p.peak / 1e6
+    )
+}

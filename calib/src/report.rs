@@ -4,9 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use rockdem::lab::CurvePoint;
+use rockdem::BreakMode;
 
+use crate::joints::{rule_name, ClosureOutput, ShearOutput, ShearRuleOutput, ShearRunOutput};
 use crate::measure::{BrazilianOutput, Output, TestOutput, TriaxialOutput, UcsOutput};
-use crate::plot::{self, Chart, Series, Style};
+use crate::plot::{self, Chart, Picture, Series, Style};
 use crate::Failure;
 
 pub fn mpa(pa: f64) -> String {
@@ -31,6 +33,8 @@ pub fn table(out: &Output) -> String {
         TestOutput::Ucs(u) => ucs_rows(u),
         TestOutput::Triaxial(t) => triaxial_rows(t),
         TestOutput::Brazilian(b) => brazilian_rows(b),
+        TestOutput::Closure(c) => closure_rows(c),
+        TestOutput::Shear(s) => shear_rows(s),
     });
     let g = &out.genesis;
     text.push_str(&row(
@@ -47,7 +51,9 @@ pub fn table(out: &Output) -> String {
             g.wall_s
         ),
     ));
-    text.push_str(&row("strain rate", format!("{} /s", out.strain_rate_per_s)));
+    if let Some(rate) = out.strain_rate_per_s {
+        text.push_str(&row("strain rate", format!("{rate} /s")));
+    }
     text.push_str(&row(
         "total",
         format!("{} steps, {:.1} s", out.steps, out.wall_s),
@@ -111,9 +117,11 @@ pub fn json(out: &Output) -> Result<String, Failure> {
 /// Writes the curves (CSV), their plots (SVG) and `result.json` into `dir`; returns the paths written.
 pub fn write_files(dir: &Path, out: &Output) -> Result<Vec<PathBuf>, Failure> {
     let mut files: Vec<(String, String)> = match &out.result {
-        TestOutput::Ucs(u) => ucs_files(u, out.strain_rate_per_s),
+        TestOutput::Ucs(u) => ucs_files(u, out.strain_rate_per_s.unwrap_or_default()),
         TestOutput::Triaxial(t) => triaxial_files(t),
         TestOutput::Brazilian(b) => brazilian_files(b),
+        TestOutput::Closure(c) => closure_files(c),
+        TestOutput::Shear(s) => shear_files(s),
     };
     files.push(("result.json".into(), json(out)? + "\n"));
     files
@@ -271,6 +279,363 @@ fn brazilian_files(b: &BrazilianOutput) -> Vec<(String, String)> {
         ("brazilian_curve.csv".into(), csv),
         ("brazilian_curve.svg".into(), plot::svg(&chart)),
     ]
+}
+
+/// B in 1/mm and A in MPa, as the paper's Table 2 gives the closure law.
+fn closure_law(b: f64, a: f64, r2: f64, stiffness: f64, linear_r2: f64) -> String {
+    format!(
+        "B {:.1} 1/mm, A {:.4} MPa, R^2 {:.4}; linear {:.2} GPa/m, R^2 {:.4}",
+        b / 1e3,
+        a / 1e6,
+        r2,
+        stiffness / 1e9,
+        linear_r2
+    )
+}
+
+fn closure_rows(c: &ClosureOutput) -> String {
+    let mut text = row(
+        "joint",
+        format!(
+            "rule {}, {} joint contacts, B {:.1} 1/mm in the micro file",
+            rule_name(c.joint_rule),
+            c.joint_contacts,
+            c.joint_b_per_m / 1e3
+        ),
+    );
+    text += &row(
+        "closure (contacts)",
+        closure_law(
+            c.closure_b_per_m,
+            c.closure_a_pa,
+            c.closure_r2,
+            c.closure_linear_stiffness_pa_per_m,
+            c.closure_linear_r2,
+        ),
+    );
+    text += &row(
+        "closure (lab)",
+        closure_law(
+            c.lab_closure_b_per_m,
+            c.lab_closure_a_pa,
+            c.lab_closure_r2,
+            c.lab_closure_linear_stiffness_pa_per_m,
+            c.lab_closure_linear_r2,
+        ),
+    );
+    text += &row(
+        "fitted",
+        format!(
+            "{} points from {} to {}",
+            c.fit_points,
+            mpa(c.fit_from_pa),
+            nominal_mpa(c.max_stress_pa)
+        ),
+    );
+    text += &row(
+        "bond breaks",
+        breaks(c.bond_breaks_tension, c.bond_breaks_shear),
+    );
+    text
+}
+
+fn shear_rows(s: &ShearOutput) -> String {
+    let mut text = String::new();
+    for r in s.rules() {
+        text += &format!("  {} rule:\n", rule_name(r.joint_rule));
+        text += &shear_rule_rows(r);
+    }
+    text += &row(
+        "shear",
+        format!(
+            "to {} mm at {} m/s",
+            1e3 * s.shear_displacement_m,
+            s.shear_velocity_m_per_s
+        ),
+    );
+    text
+}
+
+fn gpa_per_m(pa_per_m: f64) -> String {
+    format!("{:.3} GPa/m", pa_per_m / 1e9)
+}
+
+fn shear_rule_rows(r: &ShearRuleOutput) -> String {
+    let mut text = String::new();
+    if let (Some(phi), Some(c), Some(r2)) = (
+        r.joint_friction_angle_deg,
+        r.joint_cohesion_pa,
+        r.joint_fit_r2,
+    ) {
+        text += &row(
+            "friction angle",
+            format!("{phi:.1} deg (residual), cohesion {}, R^2 {r2:.4}", mpa(c)),
+        );
+    }
+    if let Some(phi) = r.peak_friction_angle_deg {
+        text += &row("peak friction angle", format!("{phi:.1} deg"));
+    }
+    text += &format!(
+        "  {:<10}{:<14}{:<12}{:<12}{:<24}{:<12}{}\n",
+        "normal", "stiffness", "peak", "residual", "bond breaks", "near joint", "steps"
+    );
+    for run in &r.runs {
+        text += &format!(
+            "  {:<10}{:<14}{:<12}{:<12}{:<24}{:<12}{}\n",
+            nominal_mpa(run.normal_stress_pa),
+            gpa_per_m(run.shear_stiffness_pa_per_m),
+            format!("{:.3} MPa", run.peak_shear_pa / 1e6),
+            format!("{:.3} MPa", run.residual_shear_pa / 1e6),
+            breaks(run.bond_breaks_tension, run.bond_breaks_shear),
+            run.breaks_near_joint,
+            run.steps
+        );
+    }
+    text
+}
+
+fn closure_files(c: &ClosureOutput) -> Vec<(String, String)> {
+    let mut csv = String::from("step,stress_pa,deformation_m,contact_closure_m,lab_closure_m\n");
+    for p in &c.curve {
+        csv += &format!(
+            "{},{},{},{},{}\n",
+            p.step, p.stress, p.deformation, p.contact_closure, p.lab_closure
+        );
+    }
+    let mut intact = String::from("stress_pa,shortening_m\n");
+    for (stress, shortening) in &c.intact {
+        intact += &format!("{stress},{shortening}\n");
+    }
+    let readings = [
+        ("joint contacts", c.closure_a_pa, c.closure_b_per_m),
+        (
+            "jointed - intact",
+            c.lab_closure_a_pa,
+            c.lab_closure_b_per_m,
+        ),
+    ];
+    let closures: [Vec<(f64, f64)>; 2] = [
+        c.curve
+            .iter()
+            .map(|p| (p.contact_closure, p.stress))
+            .collect(),
+        c.curve.iter().map(|p| (p.lab_closure, p.stress)).collect(),
+    ];
+    // The fitted law over the closures it was fitted to, in mm against MPa.
+    let fitted = |points: &[(f64, f64)], a: f64, b: f64| -> Vec<(f64, f64)> {
+        let used = points.iter().filter(|p| p.1 >= c.fit_from_pa).map(|p| p.0);
+        let (lo, hi) = used.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), d| {
+            (l.min(d), h.max(d))
+        });
+        // No fitted points (or one closure only) leave nothing to draw; the folds' infinities fail this too.
+        if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
+            return vec![];
+        }
+        (0..=40)
+            .map(|k| lo + (hi - lo) * f64::from(k) / 40.0)
+            .map(|d| (1e3 * d, a * (b * d).exp() / 1e6))
+            .collect()
+    };
+    let mut linear = vec![];
+    let mut logarithmic = vec![];
+    for (k, ((name, a, b), points)) in readings.iter().zip(&closures).enumerate() {
+        let measured: Vec<(f64, f64)> = points.iter().map(|p| (1e3 * p.0, p.1 / 1e6)).collect();
+        let fit = fitted(points, *a, *b);
+        let fit_label = format!("fit {}: B {:.1} 1/mm", name, b / 1e3);
+        // Below a hundredth of the maximum the logarithm spreads the seating noise over most of the plot.
+        let floor = 1e-2 * c.max_stress_pa / 1e6;
+        let ln = |v: &[(f64, f64)]| -> Vec<(f64, f64)> {
+            v.iter()
+                .filter(|p| p.1 >= floor)
+                .map(|p| (p.0, p.1.ln()))
+                .collect()
+        };
+        logarithmic.push(Series::new(*name, ln(&measured), Style::Line).coloured(k));
+        logarithmic.push(Series::new(fit_label.clone(), ln(&fit), Style::Dashed).coloured(k));
+        linear.push(Series::new(*name, measured, Style::Line).coloured(k));
+        linear.push(Series::new(fit_label, fit, Style::Dashed).coloured(k));
+    }
+    let title = format!(
+        "Joint closure: B {:.1} 1/mm (contacts), {:.1} 1/mm (lab)",
+        c.closure_b_per_m / 1e3,
+        c.lab_closure_b_per_m / 1e3
+    );
+    let chart = |y_label, series: &[Series]| {
+        plot::svg(&Chart {
+            title: &title,
+            x_label: "joint closure (mm)",
+            y_label,
+            series,
+        })
+    };
+    vec![
+        ("closure_curve.csv".into(), csv),
+        ("closure_intact.csv".into(), intact),
+        ("closure.svg".into(), chart("normal stress (MPa)", &linear)),
+        (
+            "closure_log.svg".into(),
+            chart("ln(normal stress / 1 MPa)", &logarithmic),
+        ),
+    ]
+}
+
+/// `jsc_1MPa`: a run's part of its file names.
+fn run_tag(rule: &ShearRuleOutput, run: &ShearRunOutput) -> String {
+    format!(
+        "{}_{}",
+        rule_name(rule.joint_rule),
+        nominal_mpa(run.normal_stress_pa).replace(' ', "")
+    )
+}
+
+fn shear_files(s: &ShearOutput) -> Vec<(String, String)> {
+    let mut files = vec![];
+    let mut summary = String::from(
+        "joint_rule,normal_stress_pa,shear_stiffness_pa_per_m,peak_shear_pa,residual_shear_pa,\
+         bond_breaks_tension,bond_breaks_shear,breaks_near_joint,steps\n",
+    );
+    let (mut stress, mut normal) = (vec![], vec![]);
+    let both = s.regular.is_some();
+    for (k, rule) in s.rules().enumerate() {
+        // With both rules, one colour per normal stress, the regular rule dashed (the paper's figure 6).
+        let style = if both && k > 0 {
+            Style::Dashed
+        } else {
+            Style::Line
+        };
+        for (j, run) in rule.runs.iter().enumerate() {
+            let tag = run_tag(rule, run);
+            let label = format!(
+                "{} {}",
+                rule_name(rule.joint_rule),
+                nominal_mpa(run.normal_stress_pa)
+            );
+            let colour = if both { j } else { k * rule.runs.len() + j };
+            let mut csv = String::from(
+                "step,shear_displacement_m,shear_stress_pa,normal_displacement_m,normal_stress_pa\n",
+            );
+            for p in &run.curve {
+                csv += &format!(
+                    "{},{},{},{},{}\n",
+                    p.step,
+                    p.shear_displacement,
+                    p.shear_stress,
+                    p.normal_displacement,
+                    p.normal_stress
+                );
+            }
+            files.push((format!("shear_{tag}.csv"), csv));
+            let mm = |v: f64| 1e3 * v;
+            stress.push(
+                Series::new(
+                    label.clone(),
+                    run.curve
+                        .iter()
+                        .map(|p| (mm(p.shear_displacement), p.shear_stress / 1e6))
+                        .collect(),
+                    style,
+                )
+                .coloured(colour),
+            );
+            normal.push(
+                Series::new(
+                    label,
+                    run.curve
+                        .iter()
+                        .map(|p| (mm(p.shear_displacement), mm(p.normal_displacement)))
+                        .collect(),
+                    style,
+                )
+                .coloured(colour),
+            );
+            let mut cracks = String::from("x_m,height_m,mode\n");
+            for c in &run.cracks {
+                cracks += &format!("{},{},{}\n", c.x, c.height, mode_name(c.mode));
+            }
+            files.push((format!("cracks_{tag}.csv"), cracks));
+            files.push((
+                format!("cracks_{tag}.svg"),
+                crack_picture(rule, run, s.shear_displacement_m),
+            ));
+            summary += &format!(
+                "{},{},{},{},{},{},{},{},{}\n",
+                rule_name(rule.joint_rule),
+                run.normal_stress_pa,
+                run.shear_stiffness_pa_per_m,
+                run.peak_shear_pa,
+                run.residual_shear_pa,
+                run.bond_breaks_tension,
+                run.bond_breaks_shear,
+                run.breaks_near_joint,
+                run.steps
+            );
+        }
+    }
+    files.push(("shear_runs.csv".into(), summary));
+    files.push((
+        "shear_stress.svg".into(),
+        plot::svg(&Chart {
+            title: "Direct shear: shear stress",
+            x_label: "shear displacement (mm)",
+            y_label: "shear stress (MPa)",
+            series: &stress,
+        }),
+    ));
+    files.push((
+        "normal_displacement.svg".into(),
+        plot::svg(&Chart {
+            title: "Direct shear: normal displacement (dilation positive)",
+            x_label: "shear displacement (mm)",
+            y_label: "normal displacement (mm)",
+            series: &normal,
+        }),
+    ));
+    files
+}
+
+fn mode_name(mode: BreakMode) -> &'static str {
+    match mode {
+        BreakMode::Tension => "tension",
+        BreakMode::Shear => "shear",
+    }
+}
+
+/// The paper's figure 9: the balls at the end of the run, the joint, and where bonds broke, by mode.
+fn crack_picture(rule: &ShearRuleOutput, run: &ShearRunOutput, displacement: f64) -> String {
+    let mm = |v: f64| 1e3 * v;
+    let balls: Vec<(f64, f64, f64)> = run
+        .balls
+        .iter()
+        .map(|&(x, h, r)| (mm(x), mm(h), mm(r)))
+        .collect();
+    let series: Vec<Series> = [BreakMode::Tension, BreakMode::Shear]
+        .into_iter()
+        .enumerate()
+        .map(|(k, mode)| {
+            let points: Vec<(f64, f64)> = run
+                .cracks
+                .iter()
+                .filter(|c| c.mode == mode)
+                .map(|c| (mm(c.x), mm(c.height)))
+                .collect();
+            let label = format!("{} breaks ({})", mode_name(mode), points.len());
+            Series::new(label, points, Style::Markers).coloured(k)
+        })
+        .collect();
+    let title = format!(
+        "Bond breaks after {} mm of shear: {} rule, {}",
+        mm(displacement),
+        rule_name(rule.joint_rule),
+        nominal_mpa(run.normal_stress_pa)
+    );
+    plot::picture(&Picture {
+        title: &title,
+        x_label: "x (mm)",
+        y_label: "height above the joint (mm)",
+        circles: &balls,
+        guides: &[(0.0, "joint")],
+        series: &series,
+    })
 }
 
 #[cfg(test)]

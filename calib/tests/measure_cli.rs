@@ -240,3 +240,232 @@ fn a_small_brazilian_run_reports_the_splitting_strength() {
     assert!(read(&files, "brazilian_curve.csv").starts_with("step,diametral_strain,force_n\n"));
     assert!(read(&files, "brazilian_curve.svg").starts_with("<svg"));
 }
+
+/// Table 2 on a 2D rectangle 30 x 15 mm of 1.5 mm balls (about 110), cut by Table 2's joint with `b` as its
+/// B (0 is the SJCM): a joint test on it takes seconds.
+fn jointed_2d(b: &str) -> String {
+    let text = edited(TABLE2, "D_min", "D_min = \"1.5 mm\"");
+    let text = edited(&text, "porosity", "porosity = 0.16");
+    let text = edited(&text, "shape", "shape = \"rectangle\"");
+    let text = edited(&text, "diameter", "width = \"30 mm\"");
+    let text = edited(&text, "height", "height = \"15 mm\"");
+    edited(&text, "B =", &format!("B = \"{b}\""))
+}
+
+fn finite(v: &Value, key: &str) -> f64 {
+    let x = v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no number {key} in {v}"));
+    assert!(x.is_finite(), "{key} = {x}");
+    x
+}
+
+/// Every `<tag` is closed by `/>` or a matching `</tag>`, in order: enough XML to tell a plot that a viewer
+/// would open from one cut short or mis-nested.
+fn assert_balanced_svg(name: &str, text: &str) {
+    assert!(text.starts_with("<svg"), "{name} does not start with <svg");
+    let mut open: Vec<&str> = vec![];
+    for piece in text.split('<').skip(1) {
+        let tag = &piece[..piece
+            .find('>')
+            .unwrap_or_else(|| panic!("{name}: unclosed <"))];
+        if let Some(closing) = tag.strip_prefix('/') {
+            assert_eq!(
+                open.pop(),
+                Some(closing),
+                "{name}: </{closing}> out of order"
+            );
+        } else if !tag.ends_with('/') {
+            open.push(tag.split_whitespace().next().unwrap());
+        }
+    }
+    assert!(open.is_empty(), "{name}: {open:?} left open");
+}
+
+#[test]
+fn a_joint_test_needs_a_joint_and_only_its_own_options() {
+    let dir = scratch("joint-refusals");
+    let plain = {
+        let table = jointed_2d("0 1/mm");
+        let (head, tail) = table.split_at(table.find("[joint]").unwrap());
+        format!("{head}{}", &tail[tail.find("[specimen]").unwrap()..])
+    };
+    let micro = write_micro(&dir, &plain);
+    assert_refused(&measure("shear", &micro, &["--dim", "2"]), "joint");
+    assert_refused(&measure("closure", &micro, &["--dim", "2"]), "joint");
+
+    let micro = write_micro(&dir, &jointed_2d("0 1/mm"));
+    let cases: [(&str, &[&str], &str); 8] = [
+        ("ucs", &["--joint-rule", "jsc"], "--joint-rule"),
+        ("triaxial", &["--normal-stress", "1 MPa"], "--normal-stress"),
+        ("closure", &["--joint-rule", "both"], "--joint-rule both"),
+        ("closure", &["--joint-rule", "regular"], "joint-rule"),
+        (
+            "closure",
+            &["--shear-displacement", "1 mm"],
+            "--shear-displacement",
+        ),
+        ("shear", &["--strain-rate", "0.1 1/s"], "--strain-rate"),
+        ("shear", &["--normal-stress", "1 MPa,1e6"], "normal-stress"),
+        ("shear", &["--shear-velocity", "1 mm"], "shear-velocity"),
+    ];
+    for (test, options, named) in cases {
+        let mut args = vec!["--dim", "2"];
+        args.extend_from_slice(options);
+        assert_refused(&measure(test, &micro, &args), named);
+    }
+    // Table 2's specimen is a cylinder: refused before a 3D genesis is spent on it.
+    let micro = write_micro(&dir, TABLE2);
+    assert_refused(&measure("shear", &micro, &["--dim", "3"]), "specimen.shape");
+}
+
+/// A smooth joint (SJCM, mu 0.5) sheared under 1 MPa slides at about mu sigma = 0.5 MPa. The bound is loose
+/// (0.3 to 0.8 MPa) because the joint of about 25 ball pairs in a 30 mm box is no plane: pairs that slide up
+/// or down each other add or take away some shear, the box's gap and lid leave edge effects, a bond or two
+/// breaks, and the residual is a mean over only 0.1 mm of a 0.5 mm run.
+#[test]
+fn a_small_shear_run_slides_near_mu_sigma_and_reports_the_joint_keys() {
+    let dir = scratch("shear");
+    let micro = write_micro(&dir, &jointed_2d("0 1/mm"));
+    let args = [
+        "--dim",
+        "2",
+        "--json",
+        "--joint-rule",
+        "jsc",
+        "--normal-stress",
+        "1 MPa",
+        "--shear-displacement",
+        "0.5 mm",
+    ];
+    let v = json_of(&measure("shear", &micro, &args));
+    assert_eq!(v["test"], "shear");
+    assert_eq!(v["joint_rule"], "jsc");
+    for key in ["shear_stiffness_pa_per_m", "peak_shear_pa"] {
+        positive(&v, key);
+    }
+    let residual = finite(&v, "residual_shear_pa");
+    assert!((0.3e6..0.8e6).contains(&residual), "residual {residual} Pa");
+    for key in [
+        "bond_breaks_tension",
+        "bond_breaks_shear",
+        "breaks_near_joint",
+    ] {
+        assert!(v[key].is_u64(), "{key} in {v}");
+    }
+    for key in [
+        "joint_friction_angle_deg",
+        "joint_cohesion_pa",
+        "peak_friction_angle_deg",
+    ] {
+        assert!(v[key].is_null(), "{key} with one normal stress: {}", v[key]);
+    }
+    assert!(v.get("regular").is_none() && v.get("strain_rate_per_s").is_none());
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0]["normal_stress_pa"].as_f64(), Some(1e6));
+    assert_eq!(runs[0]["residual_shear_pa"], v["residual_shear_pa"]);
+}
+
+/// The paper's figure 6: both rules on one specimen, in one table, one JSON and one plot.
+#[test]
+fn both_rules_shear_the_same_specimen_and_plot_together() {
+    let dir = scratch("shear-both");
+    let micro = write_micro(&dir, &jointed_2d("0 1/mm"));
+    let files = dir.join("out");
+    let args = [
+        "--dim",
+        "2",
+        "--joint-rule",
+        "both",
+        "--normal-stress",
+        "0.5 MPa,1 MPa",
+        "--shear-displacement",
+        "0.3 mm",
+        "--out",
+        files.to_str().unwrap(),
+    ];
+    let out = measure("shear", &micro, &args);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    for text in ["jsc rule:", "regular rule:", "GPa/m", "MPa", "deg"] {
+        assert!(table.contains(text), "{text} missing from:\n{table}");
+    }
+
+    let v: Value = serde_json::from_str(&read(&files, "result.json")).unwrap();
+    assert_eq!(
+        (&v["joint_rule"], &v["regular"]["joint_rule"]),
+        (&"jsc".into(), &"regular".into())
+    );
+    for rule in [&v, &v["regular"]] {
+        finite(rule, "joint_friction_angle_deg");
+        assert_eq!(rule["runs"].as_array().unwrap().len(), 2);
+    }
+    for name in ["shear_stress.svg", "normal_displacement.svg"] {
+        let svg = read(&files, name);
+        assert_balanced_svg(name, &svg);
+        // Four curves and their legend samples.
+        assert_eq!(svg.matches("<polyline").count(), 8, "{name}");
+        assert!(svg.contains("regular 1 MPa") && svg.contains("jsc 0.5 MPa"));
+    }
+    for tag in ["jsc_0.5MPa", "jsc_1MPa", "regular_0.5MPa", "regular_1MPa"] {
+        let csv = read(&files, &format!("shear_{tag}.csv"));
+        assert!(csv.starts_with("step,shear_displacement_m,shear_stress_pa,"));
+        assert!(csv.lines().count() > 10);
+        let name = format!("cracks_{tag}.svg");
+        let svg = read(&files, &name);
+        assert_balanced_svg(&name, &svg);
+        assert!(
+            svg.matches("<circle").count() > 100,
+            "{name}: ball outlines"
+        );
+        assert!(svg.contains("joint") && svg.contains("tension breaks"));
+        assert!(read(&files, &format!("cracks_{tag}.csv")).starts_with("x_m,height_m,mode\n"));
+    }
+    assert_eq!(read(&files, "shear_runs.csv").lines().count(), 5);
+}
+
+/// An MSJCM joint (B 31/mm) closes exponentially: the fit of its contacts' closure finds B again, loosely
+/// (within a factor of two) because a mean over 25 contacts that carry different stresses is not itself
+/// exponential and the fit starts where kn_min still rules.
+#[test]
+fn a_small_closure_run_fits_the_exponential_law() {
+    let dir = scratch("closure");
+    let micro = write_micro(&dir, &jointed_2d("31 1/mm"));
+    let files = dir.join("out");
+    let args = [
+        "--dim",
+        "2",
+        "--json",
+        "--normal-stress",
+        "1 MPa",
+        "--out",
+        files.to_str().unwrap(),
+    ];
+    let v = json_of(&measure("closure", &micro, &args));
+    assert_eq!(v["test"], "closure");
+    let b = positive(&v, "closure_b_per_m");
+    assert!((15.5e3..62e3).contains(&b), "B {b} 1/m");
+    positive(&v, "lab_closure_b_per_m");
+    for key in [
+        "closure_a_pa",
+        "closure_r2",
+        "closure_linear_r2",
+        "lab_closure_a_pa",
+        "lab_closure_r2",
+        "lab_closure_linear_r2",
+        "joint_contacts",
+    ] {
+        positive(&v, key);
+    }
+    assert_eq!(v["max_stress_pa"].as_f64(), Some(1e6));
+    assert!(v["bond_breaks_tension"].is_u64() && v["bond_breaks_shear"].is_u64());
+    let csv = read(&files, "closure_curve.csv");
+    assert!(csv.starts_with("step,stress_pa,deformation_m,contact_closure_m,lab_closure_m\n"));
+    assert!(read(&files, "closure_intact.csv").lines().count() > 10);
+    for name in ["closure.svg", "closure_log.svg"] {
+        let svg = read(&files, name);
+        assert_balanced_svg(name, &svg);
+        assert!(svg.contains("stroke-dasharray"), "{name}: the fitted law");
+    }
+}
