@@ -8,11 +8,11 @@ use rockdem::lab::closure::ClosurePoint;
 use rockdem::lab::shear::{Crack, ShearPoint, ShearRun};
 use rockdem::lab::{closure, direct_shear, ClosureOptions, ShearOptions, ShearResult};
 use rockdem::micro::{JointPlane, MicroParams};
-use rockdem::units::{parse_quantity, Dimension};
+use rockdem::units::Dimension;
 use rockdem::{JointParams, JointRule, Space};
 use serde::Serialize;
 
-use crate::measure::{input, Request, Test, TestOutput, TestRun};
+use crate::measure::{parse_positive, parse_stresses, Request, Test, TestOutput, TestRun};
 use crate::progress::{describe, describe_shear, ProgressLine};
 use crate::report::nominal_mpa;
 use crate::Failure;
@@ -31,13 +31,7 @@ pub enum RuleChoice {
 /// A comma list of the shear test's normal stresses ("0.5 MPa,1 MPa,2 MPa" or SI numbers), each positive
 /// and none twice: a repeated one would only show up as a failed friction fit after every run.
 pub fn parse_normal_stresses(text: &str) -> Result<Vec<f64>, Failure> {
-    let stresses = text
-        .split(',')
-        .map(|item| {
-            let s = parse_quantity("normal-stress", item, Dimension::Pressure).map_err(input)?;
-            rockdem::error::positive("normal-stress", s).map_err(input)
-        })
-        .collect::<Result<Vec<f64>, Failure>>()?;
+    let stresses = parse_stresses("normal-stress", text, rockdem::error::positive)?;
     for (k, s) in stresses.iter().enumerate() {
         if stresses[..k].contains(s) {
             return Err(Failure::Input(format!(
@@ -56,18 +50,15 @@ pub fn parse_max_stress(text: &str) -> Result<f64, Failure> {
             "normal-stress: the closure test takes one value, the maximum stress".into(),
         ));
     }
-    let s = parse_quantity("normal-stress", text, Dimension::Pressure).map_err(input)?;
-    rockdem::error::positive("normal-stress", s).map_err(input)
+    parse_positive("normal-stress", text, Dimension::Pressure)
 }
 
 pub fn parse_shear_displacement(text: &str) -> Result<f64, Failure> {
-    let d = parse_quantity("shear-displacement", text, Dimension::Length).map_err(input)?;
-    rockdem::error::positive("shear-displacement", d).map_err(input)
+    parse_positive("shear-displacement", text, Dimension::Length)
 }
 
 pub fn parse_shear_velocity(text: &str) -> Result<f64, Failure> {
-    let v = parse_quantity("shear-velocity", text, Dimension::Velocity).map_err(input)?;
-    rockdem::error::positive("shear-velocity", v).map_err(input)
+    parse_positive("shear-velocity", text, Dimension::Velocity)
 }
 
 /// A kernel refusal that names the specimen or the joint is the user's input (exit 2), like the kernel's

@@ -74,7 +74,7 @@ pub struct Request {
     pub shear: ShearOptions,
 }
 
-pub(crate) fn input(e: impl ToString) -> Failure {
+fn input(e: impl ToString) -> Failure {
     Failure::Input(e.to_string())
 }
 
@@ -85,13 +85,7 @@ fn run_failure(e: rockdem::Error) -> Failure {
 /// A comma list of confining stresses as a paper writes them ("0.5 MPa, 1 MPa, 2 MPa" or SI numbers). The
 /// Mohr-Coulomb fit needs two different ones; checking that here saves the user a run of minutes.
 pub fn parse_confining(text: &str) -> Result<Vec<f64>, Failure> {
-    let stresses = text
-        .split(',')
-        .map(|item| {
-            let s3 = parse_quantity("confining", item, Dimension::Pressure).map_err(input)?;
-            rockdem::error::non_negative("confining", s3).map_err(input)
-        })
-        .collect::<Result<Vec<f64>, Failure>>()?;
+    let stresses = parse_stresses("confining", text, rockdem::error::non_negative)?;
     let first = stresses[0];
     if stresses.iter().all(|&s3| s3 == first) {
         return Err(Failure::Input(
@@ -102,9 +96,29 @@ pub fn parse_confining(text: &str) -> Result<Vec<f64>, Failure> {
     Ok(stresses)
 }
 
+/// A comma list of stresses ("0.5 MPa, 1 MPa" or SI numbers), each checked by `check` (the kernel's
+/// `positive` or `non_negative`).
+pub(crate) fn parse_stresses(
+    field: &str,
+    text: &str,
+    check: fn(&str, f64) -> rockdem::Result<f64>,
+) -> Result<Vec<f64>, Failure> {
+    text.split(',')
+        .map(|item| {
+            let s = parse_quantity(field, item, Dimension::Pressure).map_err(input)?;
+            check(field, s).map_err(input)
+        })
+        .collect()
+}
+
+/// One quantity of dimension `dim`, greater than zero.
+pub(crate) fn parse_positive(field: &str, text: &str, dim: Dimension) -> Result<f64, Failure> {
+    let x = parse_quantity(field, text, dim).map_err(input)?;
+    rockdem::error::positive(field, x).map_err(input)
+}
+
 pub fn parse_strain_rate(text: &str) -> Result<f64, Failure> {
-    let rate = parse_quantity("strain-rate", text, Dimension::StrainRate).map_err(input)?;
-    rockdem::error::positive("strain-rate", rate).map_err(input)
+    parse_positive("strain-rate", text, Dimension::StrainRate)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
