@@ -8,12 +8,15 @@ use std::time::Instant;
 use rockdem::genesis::{
     generate, GenesisOptions, GenesisReport, Material, Specimen, SpecimenShape,
 };
-use rockdem::lab::{brazilian, triaxial, uniaxial, CurvePoint, LoadingOptions};
+use rockdem::lab::{
+    brazilian, triaxial, uniaxial, ClosureOptions, CurvePoint, LoadingOptions, ShearOptions,
+};
 use rockdem::micro::MicroParams;
 use rockdem::units::{parse_quantity, Dimension};
 use rockdem::{Space, D2, D3};
 use serde::Serialize;
 
+use crate::joints::{self, ClosureOutput, RuleChoice, ShearOutput};
 use crate::progress::{describe, ProgressLine};
 use crate::report::nominal_mpa;
 use crate::Failure;
@@ -26,6 +29,11 @@ pub enum Test {
     Triaxial,
     /// Brazilian disc: tensile strength.
     Brazilian,
+    /// Normal closure of a horizontal joint at mid-height: the closure law's fit (needs [joint]).
+    Closure,
+    /// Direct shear of a horizontal joint at mid-height: stiffness, peak, residual, friction angle (needs
+    /// [joint]).
+    Shear,
 }
 
 impl Test {
@@ -34,7 +42,14 @@ impl Test {
             Test::Ucs => "ucs",
             Test::Triaxial => "triaxial",
             Test::Brazilian => "brazilian",
+            Test::Closure => "closure",
+            Test::Shear => "shear",
         }
+    }
+
+    /// The tests that cut the specimen with the micro file's joint.
+    pub fn is_joint_test(self) -> bool {
+        matches!(self, Test::Closure | Test::Shear)
     }
 }
 
@@ -52,6 +67,11 @@ pub struct Request {
     pub threads: usize,
     /// Run the UCS test again at half the strain rate, to show the loading is quasi-static.
     pub rate_check: bool,
+    /// The joint tests: which rule (`None`: the micro file's), the closure test's maximum stress and the shear
+    /// test's normal stresses, displacement and velocity (`shear.rule` is set from `joint_rule`).
+    pub joint_rule: Option<RuleChoice>,
+    pub closure: ClosureOptions,
+    pub shear: ShearOptions,
 }
 
 fn input(e: impl ToString) -> Failure {
@@ -65,13 +85,7 @@ fn run_failure(e: rockdem::Error) -> Failure {
 /// A comma list of confining stresses as a paper writes them ("0.5 MPa, 1 MPa, 2 MPa" or SI numbers). The
 /// Mohr-Coulomb fit needs two different ones; checking that here saves the user a run of minutes.
 pub fn parse_confining(text: &str) -> Result<Vec<f64>, Failure> {
-    let stresses = text
-        .split(',')
-        .map(|item| {
-            let s3 = parse_quantity("confining", item, Dimension::Pressure).map_err(input)?;
-            rockdem::error::non_negative("confining", s3).map_err(input)
-        })
-        .collect::<Result<Vec<f64>, Failure>>()?;
+    let stresses = parse_stresses("confining", text, rockdem::error::non_negative)?;
     let first = stresses[0];
     if stresses.iter().all(|&s3| s3 == first) {
         return Err(Failure::Input(
@@ -82,9 +96,29 @@ pub fn parse_confining(text: &str) -> Result<Vec<f64>, Failure> {
     Ok(stresses)
 }
 
+/// A comma list of stresses ("0.5 MPa, 1 MPa" or SI numbers), each checked by `check` (the kernel's
+/// `positive` or `non_negative`).
+pub(crate) fn parse_stresses(
+    field: &str,
+    text: &str,
+    check: fn(&str, f64) -> rockdem::Result<f64>,
+) -> Result<Vec<f64>, Failure> {
+    text.split(',')
+        .map(|item| {
+            let s = parse_quantity(field, item, Dimension::Pressure).map_err(input)?;
+            check(field, s).map_err(input)
+        })
+        .collect()
+}
+
+/// One quantity of dimension `dim`, greater than zero.
+pub(crate) fn parse_positive(field: &str, text: &str, dim: Dimension) -> Result<f64, Failure> {
+    let x = parse_quantity(field, text, dim).map_err(input)?;
+    rockdem::error::positive(field, x).map_err(input)
+}
+
 pub fn parse_strain_rate(text: &str) -> Result<f64, Failure> {
-    let rate = parse_quantity("strain-rate", text, Dimension::StrainRate).map_err(input)?;
-    rockdem::error::positive("strain-rate", rate).map_err(input)
+    parse_positive("strain-rate", text, Dimension::StrainRate)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -93,7 +127,9 @@ pub struct Output {
     pub dim: usize,
     #[serde(flatten)]
     pub result: TestOutput,
-    pub strain_rate_per_s: f64,
+    /// The platens' strain rate; the shear test has none (its box moves at a velocity).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strain_rate_per_s: Option<f64>,
     /// The specimen as the test received it.
     pub balls: usize,
     pub contacts: usize,
@@ -110,6 +146,8 @@ pub enum TestOutput {
     Ucs(UcsOutput),
     Triaxial(TriaxialOutput),
     Brazilian(BrazilianOutput),
+    Closure(ClosureOutput),
+    Shear(ShearOutput),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -200,24 +238,30 @@ pub fn measure(req: &Request, progress: &mut ProgressLine) -> Result<Output, Fai
         Test::Brazilian => shape.brazilian_disc(),
         _ => shape,
     };
+    // Checked before genesis, which takes minutes in 3D.
+    let joint = match req.test.is_joint_test() {
+        true => Some(joints::JointTest::new(req, &micro, shape, progress)?),
+        false => None,
+    };
     let material = Material::from_micro(&micro);
     // from_micro has refused any dimension but 2 and 3.
     let mut output = if req.dim == 2 {
-        run::<D2>(req, &material, shape, progress)?
+        run::<D2>(req, &material, shape, joint.as_ref(), progress)?
     } else {
-        run::<D3>(req, &material, shape, progress)?
+        run::<D3>(req, &material, shape, joint.as_ref(), progress)?
     };
     output.wall_s = clock.elapsed().as_secs_f64();
     Ok(output)
 }
 
 /// What a test hands back: its part of the output and the steps it took.
-type TestRun = (TestOutput, u64);
+pub(crate) type TestRun = (TestOutput, u64);
 
 fn run<S: Space>(
     req: &Request,
     material: &Material,
     shape: SpecimenShape,
+    joint: Option<&joints::JointTest>,
     progress: &mut ProgressLine,
 ) -> Result<Output, Failure> {
     progress.note(&format!(
@@ -244,12 +288,17 @@ fn run<S: Space>(
         Test::Ucs => ucs(&specimen, &loading, req.rate_check, progress)?,
         Test::Triaxial => triaxial_runs(&specimen, &req.confining, &loading, progress)?,
         Test::Brazilian => brazilian_run(&specimen, &loading, progress)?,
+        Test::Closure | Test::Shear => {
+            // `measure` makes the joint test for exactly these two.
+            let joint = joint.ok_or_else(|| Failure::Run("no joint test".into()))?;
+            joint.run(&specimen, progress)?
+        }
     };
     Ok(Output {
         test: req.test.name(),
         dim: S::DIM,
         result,
-        strain_rate_per_s: req.loading.strain_rate,
+        strain_rate_per_s: (req.test != Test::Shear).then_some(req.loading.strain_rate),
         balls: specimen.world.balls().len(),
         contacts: specimen.world.contact_count(),
         bonds: specimen.world.bond_count(),
