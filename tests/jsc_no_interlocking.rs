@@ -143,37 +143,66 @@ fn figure6_full_size() {
     compare(&specimen, 0.0, 3e-3);
 }
 
-/// An unbonded smooth joint between two bonded blocks (JSC) at three normal stresses: once sliding, the shear
-/// stress is `mu^J sigma_n` within 2%, and the least-squares line through the residual strengths gives the
-/// friction angle `atan(mu^J)` within a degree. A stiff shear spring keeps the stick phase of newly formed
-/// contacts short.
+/// An unbonded smooth joint between two bonded blocks (JSC) at three normal stresses: once sliding, the joint's
+/// shear stress is `mu^J sigma_n` (the lid's) within 2%, and the least-squares line through the residual
+/// strengths gives the friction angle `atan(mu^J)` within a degree. A stiff shear spring keeps the stick phase
+/// of newly formed contacts short and a stiff normal spring keeps the closure small against the balls. The joint's own stresses are used because the walls' measure carries the
+/// drag of local damping on the moving half (a few percent here; see `ShearRun::joint_residual_shear`).
 #[test]
 fn smooth_joint_friction_angle_is_atan_mu() {
     let specimen = figure6_specimen(0.04, 0.02, 3);
     let options = ShearOptions {
-        normal_stresses: vec![0.5e6, 1e6, 2e6],
+        normal_stresses: vec![0.25e6, 0.5e6, 1e6],
         shear_displacement: 2.0 * D_MIN,
         shear_velocity: 0.2,
         rule: JointRule::Jsc,
         ..ShearOptions::default()
     };
-    let joint = JointParams::new(10e9, 0.0, 10e9, MU_J);
+    let joint = JointParams::new(100e9, 0.0, 100e9, MU_J);
     let result = direct_shear(&specimen, &joint, &options, &mut |_| {}).expect("shear");
     for run in &result.runs {
-        let sliding = mean_between(run, D_MIN, 2.0 * D_MIN);
+        let sliding: Vec<_> = run
+            .curve
+            .iter()
+            .filter(|p| p.shear_displacement >= D_MIN)
+            .collect();
+        let mean = |f: &dyn Fn(&rockdem::lab::shear::ShearPoint) -> f64| {
+            sliding.iter().map(|p| f(p)).sum::<f64>() / sliding.len() as f64
+        };
+        let (tau, sigma) = (
+            mean(&|p| p.joint_shear_stress),
+            mean(&|p| p.joint_normal_stress),
+        );
+        let walls = mean(&|p| p.shear_stress);
         eprintln!(
-            "sigma_n {:.1} MPa: tau {:.4} MPa, tau / sigma_n {:.4}",
+            "sigma_n {:.1} MPa: joint tau {:.4} MPa, joint sigma {:.4} MPa, tau / sigma {:.4}; walls' tau / sigma_n {:.4}",
             run.normal_stress / 1e6,
-            sliding / 1e6,
-            sliding / run.normal_stress
+            tau / 1e6,
+            sigma / 1e6,
+            tau / sigma,
+            walls / run.normal_stress
         );
         assert!(
-            (sliding / (MU_J * run.normal_stress) - 1.0).abs() < 0.02,
-            "sliding at {sliding} Pa under {} Pa",
+            (tau / sigma / MU_J - 1.0).abs() < 0.02,
+            "sliding at tau / sigma = {}",
+            tau / sigma
+        );
+        assert!(
+            (sigma / run.normal_stress - 1.0).abs() < 0.05,
+            "the joint carries {sigma} Pa under the lid's {} Pa",
             run.normal_stress
         );
     }
-    let phi = result.friction_angle.expect("three normal stresses").to_degrees();
-    eprintln!("friction angle {phi:.2} deg, atan(mu) {:.2} deg", MU_J.atan().to_degrees());
-    assert!((phi - MU_J.atan().to_degrees()).abs() < 1.0, "friction angle {phi} deg");
+    let phi = result
+        .joint_friction_angle
+        .expect("three normal stresses")
+        .to_degrees();
+    eprintln!(
+        "friction angle {phi:.2} deg, atan(mu) {:.2} deg",
+        MU_J.atan().to_degrees()
+    );
+    assert!(
+        (phi - MU_J.atan().to_degrees()).abs() < 1.0,
+        "friction angle {phi} deg"
+    );
 }

@@ -324,6 +324,8 @@ pub struct ShearRuleOutput {
     pub joint_cohesion_pa: Option<f64>,
     pub joint_fit_r2: Option<f64>,
     pub peak_friction_angle_deg: Option<f64>,
+    /// From the joint contacts' own residual shear stress, free of the local-damping drag on the walls.
+    pub joint_contact_friction_angle_deg: Option<f64>,
     pub bond_breaks_tension: usize,
     pub bond_breaks_shear: usize,
     pub breaks_near_joint: usize,
@@ -338,6 +340,8 @@ pub struct ShearRunOutput {
     pub shear_stiffness_pa_per_m: f64,
     pub peak_shear_pa: f64,
     pub residual_shear_pa: f64,
+    /// The joint contacts' own residual shear stress.
+    pub joint_residual_shear_pa: f64,
     pub bond_breaks_tension: usize,
     pub bond_breaks_shear: usize,
     /// Bond breaks within one largest ball diameter of the joint.
@@ -360,6 +364,7 @@ impl From<&ShearRun> for ShearRunOutput {
             shear_stiffness_pa_per_m: r.shear_stiffness,
             peak_shear_pa: r.peak_shear,
             residual_shear_pa: r.residual_shear,
+            joint_residual_shear_pa: r.joint_residual_shear,
             bond_breaks_tension: r.breaks.tension,
             bond_breaks_shear: r.breaks.shear,
             breaks_near_joint: r.breaks_near_joint,
@@ -385,6 +390,7 @@ impl From<&ShearResult> for ShearRuleOutput {
             joint_cohesion_pa: r.cohesion,
             joint_fit_r2: r.r2,
             peak_friction_angle_deg: r.peak_friction_angle.map(f64::to_degrees),
+            joint_contact_friction_angle_deg: r.joint_friction_angle.map(f64::to_degrees),
             bond_breaks_tension: first.bond_breaks_tension,
             bond_breaks_shear: first.bond_breaks_shear,
             breaks_near_joint: first.breaks_near_joint,

@@ -295,17 +295,19 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
         let du_s = rel - n * rel.dot(n);
         let touching = gap < 0.0 || old.bonded;
         if !touching {
+            // Apart, the contact carries nothing but keeps its shear force: balls at the edge of touching
+            // flicker in and out, and losing the shear at each flicker would lower the joint's friction.
             let state = SmoothJointState {
                 gap,
                 closure: old.closure + du_n * f64::from(u8::from(old.engaged)),
                 normal_force: 0.0,
-                shear_force: S::V::zero(),
                 ..*old
             };
             return (state, idle(state), None);
         }
         if !old.engaged || old.gap >= 0.0 {
-            // The balls (re)start touching: the stress is the law's at the closure, no shear yet.
+            // The balls (re)start touching: the stress is the law's at the closure; a new contact has no shear
+            // yet, one that touches again takes up its kept shear force within the friction limit.
             let u = if old.engaged {
                 old.closure + du_n
             } else {
@@ -315,16 +317,27 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
             if !sigma.is_finite() {
                 return (*old, idle(*old), Some(JointEvent::Overflow { closure: u }));
             }
+            let kept = if old.engaged {
+                old.shear_force
+            } else {
+                S::V::zero()
+            };
+            let (limit, magnitude) = (p.friction * sigma * area, kept.norm());
+            let shear = if magnitude > limit {
+                kept * (limit / magnitude)
+            } else {
+                kept
+            };
             let state = SmoothJointState {
                 gap,
                 closure: u,
                 normal_force: sigma * area,
-                shear_force: S::V::zero(),
+                shear_force: shear,
                 engaged: true,
                 ..*old
             };
             let out = ContactOut {
-                force: n * state.normal_force,
+                force: n * state.normal_force + shear,
                 point,
                 kt: stiffness(sigma),
                 ..ContactOut::default()

@@ -100,6 +100,10 @@ pub struct ShearRun {
     pub peak_shear: f64,
     /// Mean shear stress over the last fifth of the shear displacement.
     pub residual_shear: f64,
+    /// The same mean of the joint's own shear stress. The walls' measure also carries the drag of local
+    /// damping on the moving upper half (it damps absolute, not relative, velocity) and so reads higher the
+    /// faster the box moves; the joint's own does not.
+    pub joint_residual_shear: f64,
     pub breaks: BreakCounts,
     /// Bond breaks within one largest ball diameter of the joint.
     pub breaks_near_joint: usize,
@@ -119,6 +123,8 @@ pub struct ShearResult {
     pub r2: Option<f64>,
     /// From the peak strengths.
     pub peak_friction_angle: Option<f64>,
+    /// From the joint's own residual shear stresses against the normal stress.
+    pub joint_friction_angle: Option<f64>,
     pub area: f64,
     pub rule: JointRule,
     pub balls: usize,
@@ -155,11 +161,13 @@ pub fn direct_shear<S: Space>(
     };
     let residual = fit(runs.iter().map(|r| r.residual_shear).collect())?;
     let peak = fit(runs.iter().map(|r| r.peak_shear).collect())?;
+    let own = fit(runs.iter().map(|r| r.joint_residual_shear).collect())?;
     Ok(ShearResult {
         friction_angle: residual.map(|l| l.slope.atan()),
         cohesion: residual.map(|l| l.intercept),
         r2: residual.map(|l| l.r2),
         peak_friction_angle: peak.map(|l| l.slope.atan()),
+        joint_friction_angle: own.map(|l| l.slope.atan()),
         area: joint_area::<S>(specimen.shape)?,
         rule: options.rule,
         balls: specimen.world.balls().len(),
@@ -362,7 +370,10 @@ fn shear_run<S: Space>(
         normal_stress,
         shear_stiffness: initial_slope(&curve),
         peak_shear: peak,
-        residual_shear: residual(&curve, options.shear_displacement),
+        residual_shear: residual(&curve, options.shear_displacement, |p| p.shear_stress),
+        joint_residual_shear: residual(&curve, options.shear_displacement, |p| {
+            p.joint_shear_stress
+        }),
         breaks: count_breaks(&world, breaks_before),
         breaks_near_joint: cracks
             .iter()
@@ -423,12 +434,12 @@ fn initial_slope(curve: &[ShearPoint]) -> f64 {
         .map_or(0.0, |p| p.shear_stress / p.shear_displacement)
 }
 
-/// Mean shear stress over the last fifth of the displacement.
-fn residual(curve: &[ShearPoint], total: f64) -> f64 {
+/// Mean of a stress over the last fifth of the displacement.
+fn residual(curve: &[ShearPoint], total: f64, stress: impl Fn(&ShearPoint) -> f64) -> f64 {
     let tail: Vec<f64> = curve
         .iter()
         .filter(|p| p.shear_displacement >= 0.8 * total)
-        .map(|p| p.shear_stress)
+        .map(stress)
         .collect();
     tail.iter().sum::<f64>() / tail.len().max(1) as f64
 }
