@@ -174,6 +174,64 @@ static void joints(rd_world *world) {
            "rd_world_get_joint_contacts(count NULL)");
 }
 
+/* A few balls are enough: every refusal below comes before any loading. */
+static const char *tiny_micro = "[micro]\nD_min = \"1 mm\"\nm_r = 1.5\nE_c = \"1.2 GPa\"\nk_r = 2.5\n"
+                                "Ebar_c = \"1.2 GPa\"\nkbar_r = 2.5\nmu = 0.5\n"
+                                "tensile_strength_mean = \"5 MPa\"\ntensile_strength_std = \"1 MPa\"\n"
+                                "cohesion_mean = \"5 MPa\"\ncohesion_std = \"1 MPa\"\n"
+                                "friction_angle = \"0 deg\"\nlambda = 1.0\ndensity = \"2650 kg/m^3\"\n"
+                                "local_damping = 0.7\nporosity = 0.16\nseed = 1\n"
+                                "[specimen]\nshape = \"rectangle\"\nwidth = \"10 mm\"\nheight = \"5 mm\"\n";
+
+static void joint_tests(void) {
+    rd_micro *micro = NULL;
+    rd_specimen *specimen = NULL;
+    rd_joint_params joint;
+    rd_closure_options closure;
+    rd_closure_result closure_result;
+    rd_shear_options shear;
+    rd_shear_result shear_result;
+    double twice[2] = {1e6, 1e6};
+    closure_result.struct_size = sizeof closure_result;
+    shear_result.struct_size = sizeof shear_result;
+    expect(rd_joint_params_default(&joint), RD_OK, NULL, "rd_joint_params_default");
+    expect(rd_test_direct_shear(NULL, &joint, NULL, &shear_result), RD_NULL_ARGUMENT, "specimen is NULL",
+           "rd_test_direct_shear(specimen NULL)");
+    expect(rd_test_closure(NULL, &joint, NULL, &closure_result), RD_NULL_ARGUMENT, "specimen is NULL",
+           "rd_test_closure(specimen NULL)");
+    expect(rd_micro_parse(tiny_micro, &micro), RD_OK, NULL, "rd_micro_parse(tiny specimen)");
+    expect(rd_specimen_generate(micro, 2, 1, &specimen), RD_OK, NULL, "rd_specimen_generate(tiny)");
+    expect(rd_test_direct_shear(specimen, NULL, NULL, &shear_result), RD_NULL_ARGUMENT, "joint is NULL",
+           "rd_test_direct_shear(joint NULL)");
+    expect(rd_test_closure(specimen, &joint, NULL, NULL), RD_NULL_ARGUMENT, "out is NULL",
+           "rd_test_closure(out NULL)");
+    expect(rd_shear_options_default(&shear), RD_OK, NULL, "rd_shear_options_default");
+    shear.shear_velocity = -0.1;
+    expect(rd_test_direct_shear(specimen, &joint, &shear, &shear_result), RD_INVALID_ARGUMENT, "shear_velocity",
+           "rd_test_direct_shear(negative shear velocity)");
+    expect(rd_shear_options_default(&shear), RD_OK, NULL, "rd_shear_options_default");
+    shear.rule = 7;
+    expect(rd_test_direct_shear(specimen, &joint, &shear, &shear_result), RD_INVALID_ARGUMENT, "rule",
+           "rd_test_direct_shear(rule 7)");
+    expect(rd_shear_options_default(&shear), RD_OK, NULL, "rd_shear_options_default");
+    shear.normal_stresses = twice;
+    shear.normal_stress_count = 2;
+    expect(rd_test_direct_shear(specimen, &joint, &shear, &shear_result), RD_INVALID_ARGUMENT,
+           "normal_stresses[1]", "rd_test_direct_shear(a normal stress twice)");
+    shear.normal_stresses = NULL;
+    expect(rd_test_direct_shear(specimen, &joint, &shear, &shear_result), RD_NULL_ARGUMENT,
+           "normal_stresses is NULL", "rd_test_direct_shear(normal_stresses NULL)");
+    expect(rd_closure_options_default(&closure), RD_OK, NULL, "rd_closure_options_default");
+    closure.fit_from = 1.0;
+    expect(rd_test_closure(specimen, &joint, &closure, &closure_result), RD_INVALID_ARGUMENT, "fit_from",
+           "rd_test_closure(fit_from 1)");
+    joint.ks = 0.0;
+    expect(rd_test_closure(specimen, &joint, NULL, &closure_result), RD_INVALID_ARGUMENT, "joint.ks",
+           "rd_test_closure(ks 0)");
+    rd_specimen_free(specimen);
+    rd_micro_free(micro);
+}
+
 static void lists_and_cycle(rd_world *world) {
     rd_contact contact;
     size_t count = 99;
@@ -219,6 +277,7 @@ int main(void) {
     joints(world);
     lists_and_cycle(world);
     rd_world_free(world);
+    joint_tests();
     messages();
     printf("%d checks, %d failed\n", checks, failures);
     return failures == 0 ? 0 : 1;

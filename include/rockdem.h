@@ -32,6 +32,15 @@
  *   changing anything that was there, so programs built against an earlier header keep working.
  * - Enums that a caller passes in (rd_joint_rule, rd_closure_update) travel as uint32_t; a number that
  *   names no enumerator is RD_INVALID_ARGUMENT.
+ * - Virtual lab tests run on copies of an rd_specimen, which stays as it was: the strength tests
+ *   rd_test_uniaxial, rd_test_triaxial (biaxial in 2D) and rd_test_brazilian, and the joint tests on the
+ *   specimen cut by one horizontal smooth joint, rd_test_closure and rd_test_direct_shear. Each fills a
+ *   versioned result struct of scalars; the strength tests' curves reach a host through the progress
+ *   callback of rd_loading_options, the joint tests' are handed whole, after the test, to the curve callback
+ *   of rd_closure_options and rd_shear_options. The joint tests were added to ABI version 1 without changing
+ *   anything that was there.
+ * - Callbacks run on the calling thread, during the call that was given them; what they are handed is valid
+ *   only until they return, and they must return normally (no longjmp, no C++ exception).
  */
 
 
@@ -593,6 +602,336 @@ typedef struct {
   double point[3];
 } rd_joint_contact;
 
+/**
+ * One recorded point of the jointed specimen's closure test.
+ */
+typedef struct {
+  /**
+   * Steps since the loading started.
+   */
+  uint64_t step;
+  /**
+   * Axial stress [Pa].
+   */
+  double stress;
+  /**
+   * Shortening of the jointed specimen [m].
+   */
+  double deformation;
+  /**
+   * Mean closure of the joint's contacts that carry load [m].
+   */
+  double contact_closure;
+  /**
+   * The jointed minus the intact specimen's shortening at this stress [m], as the lab measures closure.
+   */
+  double lab_closure;
+} rd_closure_point;
+
+/**
+ * Called once, after the test, with the whole curve of the jointed specimen (`count` points in the order
+ * recorded, valid only during the call), on the calling thread; `user` is rd_closure_options.curve_user. It
+ * must return normally (no longjmp, no C++ exception).
+ */
+typedef void (*rd_closure_curve_fn)(const rd_closure_point *points, size_t count, void *user);
+
+/**
+ * How the joint is closed: the specimen cut at mid-height by a horizontal joint (Joint Sides Checking), and
+ * the same specimen intact, each compressed between frictionless platens to `max_stress`.
+ */
+typedef struct {
+  /**
+   * sizeof(rd_closure_options), set by rd_closure_options_default.
+   */
+  uint32_t struct_size;
+  /**
+   * Each specimen is loaded until the axial stress reaches this [Pa]; one that fails first is an error.
+   */
+  double max_stress;
+  /**
+   * The fits use the points above this fraction of max_stress, in [0, 1).
+   */
+  double fit_from;
+  /**
+   * Axial strain rate of the platens [1/s].
+   */
+  double strain_rate;
+  /**
+   * Steps between two recorded points.
+   */
+  uint64_t record_every;
+  /**
+   * Optional (NULL = none): receives the curve.
+   */
+  rd_closure_curve_fn curve;
+  void *curve_user;
+  /**
+   * Optional (NULL = none): every recorded point of the jointed, then of the intact specimen, as it is
+   * reached (`step` starts again at the intact run).
+   */
+  rd_progress_fn progress;
+  void *progress_user;
+} rd_closure_options;
+
+/**
+ * `sigma = a exp(b D)` fitted by least squares on `ln sigma` against the closure D, and a straight line
+ * `sigma = linear_stiffness D + c` through the same points: the SJCM closes linearly, the MSJCM
+ * exponentially.
+ */
+typedef struct {
+  /**
+   * [Pa].
+   */
+  double a;
+  /**
+   * [1/m]: the MSJCM's B^J for a joint that follows it.
+   */
+  double b;
+  /**
+   * Coefficient of determination of `ln sigma` against D.
+   */
+  double r2;
+  /**
+   * Slope of the straight line [Pa/m].
+   */
+  double linear_stiffness;
+  double linear_r2;
+  /**
+   * Points the fits used.
+   */
+  uint64_t points;
+} rd_closure_fit;
+
+/**
+ * Joint normal closure, read two ways and fitted each: from the joint's contacts (what the model integrates)
+ * and as the lab measures it (jointed minus intact shortening at equal stress).
+ */
+typedef struct {
+  /**
+   * Set to sizeof(rd_closure_result) before the call.
+   */
+  uint32_t struct_size;
+  /**
+   * The fits of the contacts' mean closure.
+   */
+  rd_closure_fit contact_fit;
+  /**
+   * The fits of the lab's closure.
+   */
+  rd_closure_fit lab_fit;
+  /**
+   * Nominal cross-section [m^2] (2D: m per unit thickness).
+   */
+  double area;
+  /**
+   * Smooth-joint contacts when the joint was installed.
+   */
+  uint64_t joint_contacts;
+  /**
+   * Bonds broken in the jointed specimen, by mode.
+   */
+  uint64_t breaks_tension;
+  uint64_t breaks_shear;
+  uint64_t balls;
+  /**
+   * Points of the curve handed to rd_closure_options.curve.
+   */
+  uint64_t curve_points;
+  /**
+   * Steps of both runs.
+   */
+  uint64_t steps;
+  double wall_s;
+} rd_closure_result;
+
+/**
+ * What one run of direct shear, at one normal stress, gave.
+ */
+typedef struct {
+  /**
+   * The normal stress the lid held [Pa].
+   */
+  double normal_stress;
+  /**
+   * Initial slope of shear stress against shear displacement (secant to half the peak) [Pa/m].
+   */
+  double shear_stiffness;
+  /**
+   * Peak shear stress [Pa].
+   */
+  double peak_shear;
+  /**
+   * Mean shear stress over the last fifth of the shear displacement [Pa].
+   */
+  double residual_shear;
+  /**
+   * The same mean of the joint's own shear stress [Pa]. The walls' measure (residual_shear) also carries
+   * the drag of local damping on the moving upper half, so it reads higher the faster the box moves; the
+   * joint's own does not.
+   */
+  double joint_residual_shear;
+  /**
+   * Bonds broken during the run, by mode.
+   */
+  uint64_t breaks_tension;
+  uint64_t breaks_shear;
+  /**
+   * Bond breaks within one largest ball diameter of the joint.
+   */
+  uint64_t breaks_near_joint;
+  /**
+   * Smooth-joint contacts when the joint was installed.
+   */
+  uint64_t joint_contacts;
+  /**
+   * Points of the run's curve handed to rd_shear_options.curve.
+   */
+  uint64_t curve_points;
+  uint64_t steps;
+} rd_shear_run;
+
+/**
+ * One recorded point of a direct-shear run.
+ */
+typedef struct {
+  /**
+   * Steps since shearing began.
+   */
+  uint64_t step;
+  /**
+   * Displacement of the upper box [m].
+   */
+  double shear_displacement;
+  /**
+   * The upper box's force along the shear over the nominal joint area [Pa].
+   */
+  double shear_stress;
+  /**
+   * The lid's rise since shearing began [m], dilation positive.
+   */
+  double normal_displacement;
+  /**
+   * The normal stress the lid carries [Pa].
+   */
+  double normal_stress;
+  /**
+   * The joint's own stresses: its contacts' forces on the upper side over the nominal area [Pa], the shear
+   * stress as resistance to the upper box's motion.
+   */
+  double joint_normal_stress;
+  double joint_shear_stress;
+} rd_shear_point;
+
+/**
+ * Called once per run, after the test and in the order of the normal stresses (`run` indexes
+ * rd_shear_options.normal_stresses), with the run's whole curve (`count` points in the order recorded, valid
+ * only during the call), on the calling thread; `user` is rd_shear_options.curve_user. It must return
+ * normally (no longjmp, no C++ exception).
+ */
+typedef void (*rd_shear_curve_fn)(size_t run, const rd_shear_point *points, size_t count, void *user);
+
+/**
+ * How the joint is sheared: one run per normal stress, each on a copy of the specimen cut by a horizontal
+ * joint and held in a shear box of walls split at the joint, the upper box moving along x while the lid's
+ * servo holds the normal stress.
+ */
+typedef struct {
+  /**
+   * sizeof(rd_shear_options), set by rd_shear_options_default.
+   */
+  uint32_t struct_size;
+  /**
+   * The normal stresses [Pa], one run each, positive and none twice; two or more give the friction
+   * angles. The default points to the library's own array holding 1 MPa.
+   */
+  const double *normal_stresses;
+  /**
+   * Elements of normal_stresses, at least 1.
+   */
+  size_t normal_stress_count;
+  /**
+   * Each run stops at this shear displacement [m].
+   */
+  double shear_displacement;
+  /**
+   * Velocity of the upper box [m/s], reached after a ramp.
+   */
+  double shear_velocity;
+  /**
+   * Steps between two recorded points.
+   */
+  uint64_t record_every;
+  /**
+   * An rd_joint_rule: which contacts the joint makes smooth joints.
+   */
+  uint32_t rule;
+  /**
+   * Height of the joint (and of the split between the box halves) above the specimen's mid-height [m]; it
+   * must stay a tenth of the height away from the top and the bottom.
+   */
+  double joint_offset;
+  /**
+   * Optional (NULL = not wanted): an array of normal_stress_count elements that receives each run's record,
+   * in the order of normal_stresses.
+   */
+  rd_shear_run *runs_out;
+  /**
+   * Optional (NULL = none): receives each run's curve.
+   */
+  rd_shear_curve_fn curve;
+  void *curve_user;
+  /**
+   * Optional (NULL = none): every recorded point as it is reached, with the shear displacement [m] in
+   * `axial_strain` and the shear stress in `stress` (`step` starts again at each run).
+   */
+  rd_progress_fn progress;
+  void *progress_user;
+} rd_shear_options;
+
+/**
+ * What direct shear gave over all its runs; the fits over the normal stresses are NaN with a single one.
+ */
+typedef struct {
+  /**
+   * Set to sizeof(rd_shear_result) before the call.
+   */
+  uint32_t struct_size;
+  /**
+   * Friction angle [rad] and cohesion [Pa] of the least-squares line through the residual shear stresses
+   * (the walls' measure) against the normal stress, and its coefficient of determination.
+   */
+  double friction_angle_rad;
+  double cohesion;
+  double r2;
+  /**
+   * The same angle [rad] from the peak shear stresses.
+   */
+  double peak_friction_angle_rad;
+  /**
+   * The same angle [rad] from the joint's own residual shear stresses.
+   */
+  double joint_friction_angle_rad;
+  /**
+   * Nominal joint area [m^2] (2D: m per unit thickness).
+   */
+  double area;
+  /**
+   * Runs made, one per normal stress.
+   */
+  uint64_t runs;
+  /**
+   * Bonds broken over all runs, by mode.
+   */
+  uint64_t breaks_tension;
+  uint64_t breaks_shear;
+  uint64_t balls;
+  /**
+   * Steps over all runs.
+   */
+  uint64_t steps;
+  double wall_s;
+} rd_shear_result;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -1054,6 +1393,42 @@ rd_status rd_world_get_joint_contacts(const rd_world *world,
                                       rd_joint_contact *out,
                                       size_t capacity,
                                       size_t *count);
+
+/**
+ * Fills `out` with the kernel's closure defaults (to 2 MPa, fits above a tenth of it, strain rate 0.2 /s, a
+ * point every 50 steps, no callbacks) and its struct_size.
+ */
+rd_status rd_closure_options_default(rd_closure_options *out);
+
+/**
+ * Closes the joint `joint` (with the MSJCM's B^J > 0, or the SJCM's B^J = 0) at the mid-height of a copy of
+ * the specimen, and compresses an intact copy for the lab's reading; `options` NULL takes the defaults of
+ * rd_closure_options_default. Bad options or joint parameters are RD_INVALID_ARGUMENT naming the field
+ * (`max_stress`, `joint.kn_min`); a specimen that fails or reaches the strain limit before max_stress is
+ * RD_INVALID_ARGUMENT naming max_stress; RD_UNSTABLE if the loading could not advance.
+ */
+rd_status rd_test_closure(const rd_specimen *specimen,
+                          const rd_joint_params *joint,
+                          const rd_closure_options *options,
+                          rd_closure_result *out);
+
+/**
+ * Fills `out` with the kernel's direct-shear defaults (one run at 1 MPa, to 3 mm at 0.1 m/s, a point every
+ * 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks) and its struct_size.
+ */
+rd_status rd_shear_options_default(rd_shear_options *out);
+
+/**
+ * Shears the joint `joint` in a copy of the specimen (a rectangle in 2D, a prism in 3D; a 3D cylinder or a
+ * disc is refused naming specimen.shape) once per normal stress; `options` NULL takes the defaults of
+ * rd_shear_options_default. Bad options or joint parameters are RD_INVALID_ARGUMENT naming the field
+ * (`shear_velocity`, `normal_stresses[1]`, `rule`, `joint.ks`); a lid that cannot reach its normal stress is
+ * RD_INVALID_ARGUMENT naming normal_stress; RD_UNSTABLE if the shearing could not advance.
+ */
+rd_status rd_test_direct_shear(const rd_specimen *specimen,
+                               const rd_joint_params *joint,
+                               const rd_shear_options *options,
+                               rd_shear_result *out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -78,7 +78,7 @@ pub struct rd_joint_params {
 impl Versioned for rd_joint_params {}
 
 /// The kernel's parameters, checked once here (field names `joint.kn_min`, as the micro file's).
-fn joint_params(p: &rd_joint_params) -> FfiResult<JointParams> {
+pub(crate) fn joint_params(p: &rd_joint_params) -> FfiResult<JointParams> {
     use rd_closure_update::{RD_CLOSURE_EXACT, RD_CLOSURE_FORWARD};
     let update = [
         (RD_CLOSURE_EXACT, ClosureUpdate::Exact),
@@ -194,22 +194,29 @@ pub extern "C" fn rd_world_set_smooth_joint(
 #[no_mangle]
 pub extern "C" fn rd_world_set_joint_rule(world: *mut rd_world, rule: u32) -> rd_status {
     guard(|| {
-        use rd_joint_rule::{RD_JOINT_JSC, RD_JOINT_REGULAR};
-        let rule = [
-            (RD_JOINT_REGULAR, JointRule::Regular),
-            (RD_JOINT_JSC, JointRule::Jsc),
-        ]
+        let rule = joint_rule(rule, "joint.rule")?;
+        let w = &mut borrow_mut(world, "world")?.inner;
+        Ok(dispatch!(AnyWorld, w, w => w.set_joint_rule(rule))?)
+    })
+}
+
+/// The kernel's rule for an rd_joint_rule that C passed as a number; an unknown one is refused naming `field`.
+pub(crate) fn joint_rule(rule: u32, field: &str) -> FfiResult<JointRule> {
+    use rd_joint_rule::{RD_JOINT_JSC, RD_JOINT_REGULAR};
+    let known = [
+        (RD_JOINT_REGULAR, JointRule::Regular),
+        (RD_JOINT_JSC, JointRule::Jsc),
+    ];
+    known
         .into_iter()
         .find_map(|(c, r)| (c as u32 == rule).then_some(r))
         .ok_or_else(|| {
             Error::invalid(
-                "joint.rule",
+                field,
                 format!("{rule} is neither RD_JOINT_REGULAR (0) nor RD_JOINT_JSC (1)"),
             )
-        })?;
-        let w = &mut borrow_mut(world, "world")?.inner;
-        Ok(dispatch!(AnyWorld, w, w => w.set_joint_rule(rule))?)
-    })
+            .into()
+        })
 }
 
 /// Adds a joint through `point` (`len` = `dim` doubles) [m] with the parameters of the last

@@ -1,6 +1,7 @@
 //! Micro-parameter files, specimen genesis and the virtual lab tests behind `rd_micro`, `rd_specimen` and
-//! `rd_test_*`. Results come back as `#[repr(C)]` structs of scalars; a host that wants the stress-strain
-//! curve records it from the progress callback, which sees every recorded point.
+//! `rd_test_*` (the joint tests, closure and direct shear, are in `joint_lab.rs`). Results come back as
+//! `#[repr(C)]` structs of scalars; a host that wants the stress-strain curve records it from the progress
+//! callback, which sees every recorded point.
 
 use std::ffi::{c_char, c_void};
 
@@ -27,7 +28,7 @@ pub struct rd_specimen {
     inner: AnySpecimen,
 }
 
-enum AnySpecimen {
+pub(crate) enum AnySpecimen {
     D2(Specimen<D2>),
     D3(Specimen<D3>),
 }
@@ -128,7 +129,7 @@ pub extern "C" fn rd_specimen_free(specimen: *mut rd_specimen) {
     free_handle(specimen)
 }
 
-fn specimen_ref<'a>(s: *const rd_specimen, name: &str) -> FfiResult<&'a AnySpecimen> {
+pub(crate) fn specimen_ref<'a>(s: *const rd_specimen, name: &str) -> FfiResult<&'a AnySpecimen> {
     Ok(&borrow(s, name)?.inner)
 }
 
@@ -276,8 +277,13 @@ fn loading(
         stop_fraction: o.stop_fraction,
         record_every: o.record_every,
     };
-    let report = move |p: Progress| {
-        if let Some(f) = o.progress {
+    Ok((kernel, reporter(o.progress, o.progress_user)))
+}
+
+/// The kernel's progress handed to a C progress callback (none when `progress` is NULL).
+pub(crate) fn reporter(progress: rd_progress_fn, user: *mut c_void) -> impl FnMut(Progress) {
+    move |p: Progress| {
+        if let Some(f) = progress {
             let point = rd_progress {
                 step: p.step,
                 axial_strain: p.strain,
@@ -285,11 +291,10 @@ fn loading(
                 peak_stress: p.peak,
             };
             // SAFETY: header contract: a non-NULL progress is a function of this type, and it returns
-            // normally; `point` lives across the call, `progress_user` is the caller's own.
-            unsafe { f(&point, o.progress_user) };
+            // normally; `point` lives across the call, `user` is the caller's own.
+            unsafe { f(&point, user) };
         }
-    };
-    Ok((kernel, report))
+    }
 }
 
 /// Uniaxial compression: E is the secant modulus at 50% of the peak, nu the lateral over the axial strain

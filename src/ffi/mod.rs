@@ -16,6 +16,8 @@ mod world;
 
 // Joints extend rd_world; declared after it, so the header lists them after the world's functions.
 mod joint;
+// The joint tests need the specimen (lab) and the joint parameters (joint), so they come after both.
+mod joint_lab;
 
 use std::cell::RefCell;
 use std::ffi::{c_char, CStr};
