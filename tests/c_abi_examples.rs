@@ -1,9 +1,10 @@
 //! The C examples in `c_examples/`, compiled against `include/rockdem.h` with `-Wall -Wextra -Werror -pedantic`
 //! (the C files as C99 and again as C++17, `coupling.cpp` as C++17), linked with the libraries cargo built
 //! next to this test, run, and checked: against the closed form (restitution, uniform field, the MSJCM joint
-//! stress) and against the Rust API (the uniaxial, biaxial and Brazilian tests give the same numbers to the
-//! last bit). When valgrind is on PATH every example also runs under it, on small inputs, and must show no
-//! error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1` (set by `.ci/run`) makes a missing valgrind a failure.
+//! stress) and against the Rust API (the uniaxial, biaxial, Brazilian and direct-shear tests give the same
+//! numbers to the last bit). When valgrind is on PATH every example also runs under it, on small inputs, and
+//! must show no error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1` (set by `.ci/run`) makes a missing valgrind a
+//! failure.
 //! Also: the libraries link nothing of the optimizer, and export every function the header declares.
 
 use std::path::{Path, PathBuf};
@@ -11,9 +12,9 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
-use rockdem::lab::{brazilian, triaxial, uniaxial, LoadingOptions};
+use rockdem::lab::{brazilian, direct_shear, triaxial, uniaxial, LoadingOptions, ShearOptions};
 use rockdem::micro::MicroParams;
-use rockdem::D2;
+use rockdem::{JointParams, JointRule, D2};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -241,6 +242,22 @@ fn micro_2d(width_mm: u32) -> PathBuf {
     path
 }
 
+/// `calib/examples/fig6.toml` (the paper's figure 6 set-up) on a smaller rectangle, `width` x `height` mm.
+fn figure6_micro(width_mm: u32, height_mm: u32) -> PathBuf {
+    let fig6 = std::fs::read_to_string(root().join("calib/examples/fig6.toml")).unwrap();
+    let (width, height) = ("width = \"100 mm\"", "height = \"50 mm\"");
+    assert!(
+        fig6.contains(width) && fig6.contains(height),
+        "fig6.toml's size changed"
+    );
+    let text = fig6
+        .replace(width, &format!("width = \"{width_mm} mm\""))
+        .replace(height, &format!("height = \"{height_mm} mm\""));
+    let path = work_dir().join(format!("fig6-{width_mm}x{height_mm}mm.toml"));
+    write_file(&path, &text);
+    path
+}
+
 /// The 2D specimen of a micro file, generated in Rust as `rd_specimen_generate` does in C (or its disc).
 fn specimen_2d(micro: &Path, disc: bool) -> Specimen<D2> {
     let m = MicroParams::from_path(micro).unwrap();
@@ -298,6 +315,44 @@ fn strength_tests_equal_the_rust_lab_tests() {
     run_under_valgrind(&exe, &[micro_2d(15).to_str().unwrap()]);
 }
 
+/// Figure 6 on a 30 x 15 mm specimen sheared 1.5 mm: the program checks that JSC slides at mu sigma_n and
+/// that the regular rule breaks more bonds; here its JSC run equals the Rust direct shear to the last bit.
+/// Under valgrind: a 10 x 5 mm specimen sheared 0.1 mm (the program then checks only its curves and records).
+#[test]
+fn shear_shows_figure6_and_equals_the_rust_direct_shear() {
+    let micro = figure6_micro(30, 15);
+    let exe = build("shear.c", Lang::C99, Link::Static);
+    let out = run(&exe, &[micro.to_str().unwrap(), "1.5e-3", "1"]);
+    assert!(out.contains(" 0 failed"), "{out}");
+
+    let specimen = specimen_2d(&micro, false);
+    let options = ShearOptions {
+        normal_stresses: vec![1e6],
+        shear_displacement: 1.5e-3,
+        shear_velocity: 0.2,
+        rule: JointRule::Jsc,
+        ..ShearOptions::default()
+    };
+    let joint = JointParams::new(10e9, 0.0, 2e9, 0.5);
+    let rust = direct_shear(&specimen, &joint, &options, &mut |_| {}).unwrap();
+    let jsc = &rust.runs[0];
+    assert_eq!(
+        value(&out, "jsc_residual_shear"),
+        jsc.residual_shear,
+        "{out}"
+    );
+    assert_eq!(
+        value(&out, "jsc_joint_residual_shear"),
+        jsc.joint_residual_shear
+    );
+    assert_eq!(value(&out, "jsc_peak_shear"), jsc.peak_shear);
+    let breaks = jsc.breaks.tension + jsc.breaks.shear;
+    assert_eq!(value(&out, "jsc_breaks"), breaks as f64);
+    assert_eq!(value(&out, "jsc_points"), jsc.curve.len() as f64);
+
+    run_under_valgrind(&exe, &[figure6_micro(10, 5).to_str().unwrap(), "1e-4", "1"]);
+}
+
 #[test]
 fn coupling_moves_balls_as_the_field_implies() {
     let exe = build("coupling.cpp", Lang::Cxx17, Link::Static);
@@ -336,12 +391,14 @@ fn errors_are_reported_and_crash_nothing() {
 #[test]
 fn c_examples_compile_and_run_as_cpp17() {
     let tiny = micro_2d(15);
+    let tiny_figure6 = figure6_micro(10, 5);
     for (source, args) in [
         ("hello.c", vec![]),
         ("errors.c", vec![]),
         ("joint.c", vec![]),
         ("ucs.c", vec![tiny.to_str().unwrap(), "2", "1"]),
         ("strength.c", vec![tiny.to_str().unwrap()]),
+        ("shear.c", vec![tiny_figure6.to_str().unwrap(), "1e-4", "1"]),
     ] {
         let exe = build(source, Lang::Cxx17, Link::Static);
         run(&exe, &args);
