@@ -367,6 +367,9 @@ impl<S: Space> World<S> {
     pub fn set_velocity(&mut self, id: u64, v: S::V) -> Result<()> {
         let i = self.balls.index_of(id)?;
         self.balls.velocity[i] = finite_vector("ball.velocity", v)?;
+        // The next step's travel limit must know this speed, or the ball may jump past a contact the
+        // neighbour list does not hold yet.
+        self.max_speed = self.max_speed.max(v.norm());
         Ok(())
     }
 

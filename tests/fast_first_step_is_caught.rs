@@ -35,3 +35,31 @@ fn fast_balls_collide_cleanly_from_the_first_step() {
         "velocities {v:?}"
     );
 }
+
+/// The same after the world has run: velocities set between steps (as a host or `rd_world_set_velocities`
+/// does) count in the next step's travel limit, though nothing else about the scene changed.
+#[test]
+fn velocities_set_between_steps_limit_the_next_step() {
+    let settings = Settings::<D3> {
+        linear: LinearParams::new(1e8, 1.0, 0.0),
+        ..Default::default()
+    };
+    let mut w = World::new(settings).unwrap();
+    let r = 0.01;
+    let a = w
+        .add_ball(BallSpec::new(Vec3([-0.0175, 0.0, 0.0]), r, 2650.0))
+        .unwrap();
+    let b = w
+        .add_ball(BallSpec::new(Vec3([0.0175, 0.0, 0.0]), r, 2650.0))
+        .unwrap();
+    // At rest the step is max_dt (1 ms); the balls are set moving only afterwards.
+    w.cycle(3).unwrap();
+    w.set_velocity(a, Vec3([10.0, 0.0, 0.0])).unwrap();
+    w.set_velocity(b, Vec3([-10.0, 0.0, 0.0])).unwrap();
+    w.cycle(1).unwrap();
+    let x = &w.balls().position;
+    assert!(
+        x[1].0[0] - x[0].0[0] > 2.0 * r,
+        "the step after setting velocities jumped the balls into each other"
+    );
+}
