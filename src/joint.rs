@@ -28,20 +28,6 @@ pub enum JointRule {
     Jsc = 1,
 }
 
-impl std::str::FromStr for JointRule {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "regular" => Ok(JointRule::Regular),
-            "jsc" => Ok(JointRule::Jsc),
-            _ => Err(Error::invalid(
-                "joint.rule",
-                format!("'{s}' is neither 'regular' nor 'jsc'"),
-            )),
-        }
-    }
-}
-
 /// A joint plane or patch.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Joint<S: Space> {

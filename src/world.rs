@@ -627,12 +627,7 @@ impl<S: Space> World<S> {
         let old = &self.joints.contacts;
         taken.extend((0..old.len()).map(|c| (old.pairs[c], old.state.cur[c])));
         taken.sort_by_key(|t| t.0);
-        let mut contacts = PairContacts::default();
-        for (p, state) in taken {
-            contacts.push(p, state);
-        }
-        contacts.index(n);
-        self.joints.contacts = contacts;
+        self.joints.contacts = PairContacts::from_sorted(n, taken);
         self.stale = true;
         Ok(k)
     }
@@ -1086,14 +1081,8 @@ impl<S: Space> World<S> {
         let linear = self
             .linear
             .rebuilt(n, linear_pairs, |_, _| LinearState::untouched());
-        let joints =
-            self.joints
-                .contacts
-                .rebuilt(n, joint_pairs.iter().map(|p| p.0).collect(), |i, j| {
-                    joint_pairs
-                        .binary_search_by_key(&(i, j), |p| p.0)
-                        .map_or_else(|_| SmoothJointState::default(), |k| joint_pairs[k].1)
-                });
+        // A step writes every output before anything reads it, so the joints need only their states.
+        let joints = PairContacts::from_sorted(n, joint_pairs);
         let mut wall_pairs = vec![];
         for i in 0..n {
             for (k, w) in self.walls.iter().enumerate() {

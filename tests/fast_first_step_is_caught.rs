@@ -3,27 +3,33 @@
 
 use rockdem::{BallSpec, LinearParams, Settings, Vec3, World, D3};
 
-#[test]
-fn fast_balls_collide_cleanly_from_the_first_step() {
+const R: f64 = 0.01;
+
+/// Two frictionless balls of radius `R` at rest, outside each other's skin.
+fn two_balls_apart() -> (World<D3>, u64, u64) {
     let settings = Settings::<D3> {
         linear: LinearParams::new(1e8, 1.0, 0.0),
         ..Default::default()
     };
     let mut w = World::new(settings).unwrap();
-    let r = 0.01;
-    let a = w
-        .add_ball(BallSpec::new(Vec3([-0.0175, 0.0, 0.0]), r, 2650.0))
-        .unwrap();
-    let b = w
-        .add_ball(BallSpec::new(Vec3([0.0175, 0.0, 0.0]), r, 2650.0))
-        .unwrap();
+    let mut ball = |x: f64| {
+        w.add_ball(BallSpec::new(Vec3([x, 0.0, 0.0]), R, 2650.0))
+            .unwrap()
+    };
+    let (a, b) = (ball(-0.0175), ball(0.0175));
+    (w, a, b)
+}
+
+#[test]
+fn fast_balls_collide_cleanly_from_the_first_step() {
+    let (mut w, a, b) = two_balls_apart();
     w.set_velocity(a, Vec3([10.0, 0.0, 0.0])).unwrap();
     w.set_velocity(b, Vec3([-10.0, 0.0, 0.0])).unwrap();
     // Without the travel limit the first step would be max_dt = 1 ms: 1 cm per ball, an overlap of half a radius.
     w.cycle(1).unwrap();
     let x = &w.balls().position;
     assert!(
-        x[1].0[0] - x[0].0[0] > 2.0 * r,
+        x[1].0[0] - x[0].0[0] > 2.0 * R,
         "the first step jumped the balls into each other"
     );
     w.cycle_until(0.01).unwrap();
@@ -40,18 +46,7 @@ fn fast_balls_collide_cleanly_from_the_first_step() {
 /// does) count in the next step's travel limit, though nothing else about the scene changed.
 #[test]
 fn velocities_set_between_steps_limit_the_next_step() {
-    let settings = Settings::<D3> {
-        linear: LinearParams::new(1e8, 1.0, 0.0),
-        ..Default::default()
-    };
-    let mut w = World::new(settings).unwrap();
-    let r = 0.01;
-    let a = w
-        .add_ball(BallSpec::new(Vec3([-0.0175, 0.0, 0.0]), r, 2650.0))
-        .unwrap();
-    let b = w
-        .add_ball(BallSpec::new(Vec3([0.0175, 0.0, 0.0]), r, 2650.0))
-        .unwrap();
+    let (mut w, a, b) = two_balls_apart();
     // At rest the step is max_dt (1 ms); the balls are set moving only afterwards.
     w.cycle(3).unwrap();
     w.set_velocity(a, Vec3([10.0, 0.0, 0.0])).unwrap();
@@ -59,7 +54,7 @@ fn velocities_set_between_steps_limit_the_next_step() {
     w.cycle(1).unwrap();
     let x = &w.balls().position;
     assert!(
-        x[1].0[0] - x[0].0[0] > 2.0 * r,
+        x[1].0[0] - x[0].0[0] > 2.0 * R,
         "the step after setting velocities jumped the balls into each other"
     );
 }

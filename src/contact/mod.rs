@@ -197,6 +197,17 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
         }
     }
 
+    /// A list of the given contacts, sorted by pair, each with its state.
+    pub fn from_sorted(balls: usize, contacts: Vec<((u32, u32), St)>) -> Self {
+        let (pairs, state): (Vec<_>, Vec<_>) = contacts.into_iter().unzip();
+        PairContacts {
+            out: Buffered::new(vec![ContactOut::default(); pairs.len()]),
+            state: Buffered::new(state),
+            adjacency: Adjacency::from_pairs(balls, &pairs),
+            pairs,
+        }
+    }
+
     /// Appends a contact; call [`PairContacts::index`] once all are added.
     pub fn push(&mut self, pair: (u32, u32), state: St) {
         self.pairs.push(pair);
