@@ -2,6 +2,7 @@
 
 use std::collections::HashMap;
 
+use crate::contact::BallView;
 use crate::error::{finite_vector, positive, Error, Result};
 use crate::space::{Space, Vector};
 
@@ -113,6 +114,43 @@ impl<S: Space> Balls<S> {
         self.inertia.push(S::ball_inertia(mass, spec.radius));
         self.fixity.push(Fixity::FREE);
         Ok(id)
+    }
+
+    /// The committed state as a force pass reads it.
+    pub fn view(&self) -> BallView<'_, S> {
+        BallView {
+            position: &self.position,
+            velocity: &self.velocity,
+            spin: &self.spin,
+            radius: &self.radius,
+            mass: &self.mass,
+        }
+    }
+
+    /// Puts the balls in the order `order` gives (new index to old index); ids stay.
+    pub(crate) fn permute(&mut self, order: &[u32]) {
+        fn pick<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            *v = order.iter().map(|&k| v[k as usize]).collect();
+        }
+        macro_rules! pick_all {
+            ($($f:ident),*) => { $( pick(&mut self.$f, order); )* };
+        }
+        pick_all!(
+            id,
+            position,
+            velocity,
+            spin,
+            force,
+            moment,
+            external_force,
+            external_moment,
+            radius,
+            density,
+            mass,
+            inertia,
+            fixity
+        );
+        self.index = self.id.iter().enumerate().map(|(i, &id)| (id, i)).collect();
     }
 
     /// Removes a ball; the last ball takes its slot, so indices (not ids) of one other ball change.

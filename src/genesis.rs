@@ -341,6 +341,9 @@ pub fn generate<S: Space>(
     for f in &vessel.faces {
         world.add_wall(Wall::new(f.point, f.normal, frictionless)?);
     }
+    // Placed at random, neighbours in space would lie far apart in memory; every test of the specimen runs
+    // on this order.
+    world.sort_balls();
 
     expand(&mut world, &radii)?;
     settle(&mut world)?;

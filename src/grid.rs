@@ -118,6 +118,50 @@ pub fn near_pairs<S: Space>(position: &[S::V], radius: &[f64], skin: f64) -> Vec
         .collect()
 }
 
+/// Bits per axis of the Morton key: 3 x 21 fit in 64.
+const MORTON_BITS: u32 = 21;
+
+/// Spreads the low MORTON_BITS bits of `v` three apart (bit k to bit 3k).
+fn spread(v: u64) -> u64 {
+    (0..MORTON_BITS as u64).fold(0, |acc, k| acc | (((v >> k) & 1) << (3 * k)))
+}
+
+/// The ball indices ordered along the Morton (Z-order) curve of their positions on a 2^21 grid over their
+/// bounding box, ties by index: consecutive balls are near each other in space.
+pub fn morton_order<S: Space>(position: &[S::V]) -> Vec<u32> {
+    let points: Vec<[f64; 3]> = position.iter().map(|&x| padded::<S>(x)).collect();
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in &points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let top = ((1u64 << MORTON_BITS) - 1) as f64;
+    let scale: [f64; 3] = std::array::from_fn(|k| {
+        let extent = hi[k] - lo[k];
+        if extent > 0.0 {
+            top / extent
+        } else {
+            0.0
+        }
+    });
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let key = (0..3).fold(0, |acc, k| {
+                let cell = ((p[k] - lo[k]) * scale[k]).clamp(0.0, top) as u64;
+                acc | (spread(cell) << k)
+            });
+            (key, i as u32)
+        })
+        .collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -252,6 +252,20 @@ impl<S: Space> Joints<S> {
     }
 
     /// Follows `Balls::remove`: ball `to` is gone and the last ball took its slot.
+    /// Follows the balls into the order `order` gives (new index to old index); `map` is its inverse.
+    pub(crate) fn permute(&mut self, order: &[u32], map: impl Fn(u32) -> Option<u32>) {
+        let balls = order.len();
+        for m in &mut self.marks {
+            m.resize(balls, 0);
+            *m = order.iter().map(|&k| m[k as usize]).collect();
+        }
+        for h in &mut self.rest_heights {
+            h.resize(balls, f64::NAN);
+            *h = order.iter().map(|&k| h[k as usize]).collect();
+        }
+        self.contacts.remap(balls, map, true);
+    }
+
     pub(crate) fn remove_ball(&mut self, balls: usize, to: u32, map: impl Fn(u32) -> Option<u32>) {
         for m in &mut self.marks {
             m.resize(balls + 1, 0);

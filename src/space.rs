@@ -276,16 +276,17 @@ pub fn unit<V: Vector>(k: usize) -> V {
 /// contact plane"; the projection keeps it in the plane, the rescale keeps rounding from shrinking it).
 #[inline(always)]
 pub fn carry_shear<S: Space>(fs: S::V, n_old: S::V, n: S::V, spin_dt: S::A) -> S::V {
-    let len = fs.norm();
-    if len == 0.0 {
+    let len2 = fs.norm2();
+    if len2 == 0.0 {
         return fs;
     }
     let mut f = fs + S::spin_cross(S::cross(n_old, n), fs);
     f += S::spin_cross(S::twist(spin_dt, n), f);
     f -= n * f.dot(n);
-    let new_len = f.norm();
-    if new_len > 0.0 {
-        f * (len / new_len)
+    let new_len2 = f.norm2();
+    if new_len2 > 0.0 {
+        // One root of the ratio instead of two lengths: this runs for every sticking contact in every step.
+        f * (len2 / new_len2).sqrt()
     } else {
         f
     }

@@ -4,8 +4,8 @@
 
 use rayon::prelude::*;
 
-use crate::contact::linear::{Kinematics, LinearParams};
-use crate::contact::{BallView, ContactOut, WallContacts, GRAIN};
+use crate::contact::linear::{Kinematics, LinearLaw, LinearParams};
+use crate::contact::{BallView, ContactOut, Stiffness, WallContacts, GRAIN};
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::space::{Space, Vector};
 
@@ -201,31 +201,63 @@ pub(crate) fn wall_pass<S: Space>(
             };
             let (s, force) = law.update(&cur[k], &kin, dt);
             *state = s;
-            *out = ContactOut {
-                force,
-                point,
-                couple: S::A::zero(),
-                kt: law.stiffness(),
-                ks: law.ks,
-                kr: 0.0,
-            };
+            *out = ContactOut::at(force, point, S::A::zero(), x, x);
             (-gap > r).then_some((k, -gap))
         })
         .min_by(|a, b| a.0.cmp(&b.0))
 }
 
-/// The force balls put on each wall is the negative of what the wall puts on them, summed in contact order.
-pub(crate) fn sum_wall_forces<S: Space>(walls: &mut [Wall<S>], c: &WallContacts<S>) {
+/// The linear law of ball-wall contact `k` (the ball's radius is its length).
+#[inline(always)]
+fn wall_law<S: Space>(
+    walls: &[Wall<S>],
+    c: &WallContacts<S>,
+    k: usize,
+    radius: &[f64],
+    mass: &[f64],
+) -> LinearLaw {
+    let b = c.ball[k] as usize;
+    let r = radius[b];
+    walls[c.wall[k] as usize].contact.law::<S>(r, r, mass[b])
+}
+
+/// The stiffness ball-wall contact `k` adds to its ball.
+pub(crate) fn wall_stiffness<S: Space>(
+    walls: &[Wall<S>],
+    c: &WallContacts<S>,
+    k: usize,
+    radius: &[f64],
+    mass: &[f64],
+) -> Stiffness {
+    let law = wall_law(walls, c, k, radius, mass);
+    Stiffness {
+        kt: law.stiffness(),
+        ks: law.ks,
+        kr: 0.0,
+    }
+}
+
+/// The force balls put on each wall is the negative of what the wall puts on them, summed in contact order;
+/// the normal stiffness of the touching contacts, for the servo.
+pub(crate) fn sum_wall_forces<S: Space>(
+    walls: &mut [Wall<S>],
+    c: &WallContacts<S>,
+    radius: &[f64],
+    mass: &[f64],
+) {
     for w in walls.iter_mut() {
         w.force = S::V::zero();
         w.stiffness = 0.0;
     }
     for k in 0..c.len() {
+        let stiffness = (c.state.nxt[k].gap < 0.0).then(|| {
+            let law = wall_law(walls, c, k, radius, mass);
+            law.stiffness() - law.ks
+        });
         let w = &mut walls[c.wall[k] as usize];
-        let out = &c.out.nxt[k];
-        w.force += out.force;
-        if c.state.nxt[k].gap < 0.0 {
-            w.stiffness += out.kt - out.ks;
+        w.force += c.out.nxt[k].force;
+        if let Some(kn) = stiffness {
+            w.stiffness += kn;
         }
     }
 }

@@ -15,14 +15,15 @@ use crate::contact::parallel_bond::{
 };
 use crate::contact::smooth_joint::{JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
-    ball_removed, gather, pair_pass, BallSums, BallView, PairContacts, WallContacts, GRAIN,
+    add_stiffness, add_wall_stiffness, ball_removed, critical_dt, gather, pair_pass, BallStiffness,
+    BallSums, BallView, PairContacts, PairModel, WallContacts, GRAIN,
 };
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
-use crate::grid::near_pairs;
+use crate::grid::{morton_order, near_pairs};
 use crate::joint::{Joint, JointRule, Joints};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
-use crate::wall::{sum_wall_forces, wall_pass, Wall, WallMotion};
+use crate::wall::{sum_wall_forces, wall_pass, wall_stiffness, Wall, WallMotion};
 
 #[derive(Clone, Debug)]
 pub struct Settings<S: Space> {
@@ -174,6 +175,8 @@ pub struct World<S: Space> {
     reference: Vec<S::V>,
     skin: f64,
     scratch: Scratch<S>,
+    /// The fixed part of the contact stiffness; `None` once it has to be summed again.
+    stiffness: Option<FixedStiffness>,
     critical_dt: f64,
     limiting_ball: usize,
     dt: f64,
@@ -201,6 +204,7 @@ impl<S: Space> Clone for World<S> {
             reference: self.reference.clone(),
             skin: self.skin,
             scratch: self.scratch.clone(),
+            stiffness: self.stiffness.clone(),
             critical_dt: self.critical_dt,
             limiting_ball: self.limiting_ball,
             dt: self.dt,
@@ -234,6 +238,7 @@ impl<S: Space> World<S> {
             reference: vec![],
             skin: 0.0,
             scratch: Scratch::default(),
+            stiffness: None,
             critical_dt: f64::INFINITY,
             limiting_ball: 0,
             dt: 0.0,
@@ -290,11 +295,36 @@ impl<S: Space> World<S> {
         let (n, map) = (self.balls.len(), ball_removed(to, from));
         self.linear.remap(n, &map, true);
         self.wall_contacts.remap(n, |(b, w)| Some((map(b)?, w)));
-        self.bonds.remap(n, &map);
+        self.bonds.remap(n, &map, false);
         self.joints.remove_ball(n, to, &map);
         self.reference.clear();
         self.stale = true;
         Ok(())
+    }
+
+    /// Renumbers the balls along a space-filling (Morton) curve through their positions, so that balls near
+    /// each other in space are near each other in memory: the force pass then finds a pair's two balls in
+    /// cache rather than in main memory, which for a packing in random order is several times faster. Ids,
+    /// contacts and their history are kept; only the ball order (of [`World::balls`] and of the C arrays)
+    /// changes, and with it the order in which a ball's contact forces are summed (rounding).
+    pub fn sort_balls(&mut self) {
+        let n = self.balls.len();
+        let order = morton_order::<S>(&self.balls.position);
+        let mut new_index = vec![0u32; n];
+        for (new, &old) in order.iter().enumerate() {
+            new_index[old as usize] = new as u32;
+        }
+        let map = |b: u32| new_index.get(b as usize).copied();
+        self.balls.permute(&order);
+        self.linear.remap(n, map, true);
+        self.wall_contacts.remap(n, |(b, w)| Some((map(b)?, w)));
+        self.bonds.remap(n, map, true);
+        self.joints.permute(&order, map);
+        if self.reference.len() == n {
+            self.reference = order.iter().map(|&k| self.reference[k as usize]).collect();
+        }
+        self.limiting_ball = map(self.limiting_ball as u32).map_or(0, |b| b as usize);
+        self.stiffness = None;
     }
 
     pub fn add_wall(&mut self, wall: Wall<S>) -> usize {
@@ -447,25 +477,37 @@ impl<S: Space> World<S> {
 
     /// Bonds two given balls.
     pub fn add_bond(&mut self, a: u64, b: u64) -> Result<()> {
-        let (i, j) = (
-            self.balls.index_of(a)? as u32,
-            self.balls.index_of(b)? as u32,
-        );
-        if i == j {
-            return Err(Error::invalid(
-                "bond.balls",
-                "a ball cannot be bonded to itself",
-            ));
+        self.add_bonds(&[(a, b)])
+    }
+
+    /// Bonds each listed pair of balls (by id); nothing is installed unless every pair is valid.
+    pub fn add_bonds(&mut self, pairs: &[(u64, u64)]) -> Result<()> {
+        let mut existing: HashSet<(u32, u32)> = self.bonds.contacts.pairs.iter().copied().collect();
+        let mut new = Vec::with_capacity(pairs.len());
+        for &(a, b) in pairs {
+            let (i, j) = (
+                self.balls.index_of(a)? as u32,
+                self.balls.index_of(b)? as u32,
+            );
+            if i == j {
+                return Err(Error::invalid(
+                    "bond.balls",
+                    "a ball cannot be bonded to itself",
+                ));
+            }
+            let pair = (i.min(j), i.max(j));
+            if !existing.insert(pair) {
+                return Err(Error::invalid(
+                    "bond.balls",
+                    format!("balls {a} and {b} are already bonded"),
+                ));
+            }
+            new.push(pair);
         }
-        let pair = (i.min(j), i.max(j));
-        if self.bonds.contacts.pairs.contains(&pair) {
-            return Err(Error::invalid(
-                "bond.balls",
-                format!("balls {a} and {b} are already bonded"),
-            ));
+        for p in new {
+            self.bonds
+                .install(p, &self.balls.position, &self.balls.radius)?;
         }
-        self.bonds
-            .install(pair, &self.balls.position, &self.balls.radius)?;
         self.finish_bonds();
         Ok(())
     }
@@ -527,10 +569,13 @@ impl<S: Space> World<S> {
     }
 
     fn report(&self, (i, j): (u32, u32), out: &crate::contact::ContactOut<S>) -> ContactReport<S> {
+        let b = &self.balls;
+        let (i, j) = (i as usize, j as usize);
         ContactReport {
-            balls: (self.balls.id[i as usize], self.balls.id[j as usize]),
+            balls: (b.id[i], b.id[j]),
             force: out.force,
-            point: out.point,
+            // Every model's force acts halfway across the gap on the line of centres.
+            point: b.view().pair(i, j).point,
         }
     }
 
@@ -964,22 +1009,46 @@ impl<S: Space> World<S> {
             force: &mut self.scratch.force,
             moment: &mut self.scratch.moment,
         };
-        let g = gather(
-            &self.balls,
-            &self.scratch.position,
-            &outputs,
-            wall_contacts,
-            sums,
-        );
-        if let Some(i) = g.bad {
+        if let Some(i) = gather(&outputs, wall_contacts, sums) {
             self.walls = walls_before;
             return Err(self.ball_fault(step, i, "contact force is no longer finite"));
         }
+        // The critical timestep. The stiffness of linear contacts, intact bonds and walls is fixed from one
+        // list build to the next (or to a bond's break), so it is summed only then; a joint's changes as it
+        // closes, so it is added in every step.
+        let fresh = match &self.stiffness {
+            Some(_) if !rebuild => None,
+            _ => Some(fixed_stiffness(
+                &view,
+                &linear_model,
+                linear,
+                &bond_model,
+                &self.bonds.contacts,
+                (&self.walls, wall_contacts),
+                &self.balls,
+            )),
+        };
+        let fixed = fresh.as_ref().or(self.stiffness.as_ref());
+        let critical = match fixed {
+            Some(f) if joint_contacts.is_empty() => f.critical,
+            Some(f) => {
+                let mut sums = f.sums.clone();
+                let states = &joint_contacts.state.nxt;
+                add_stiffness(&mut sums, joint_contacts, states, &joint_model, &view);
+                critical_dt(&self.balls, &sums)
+            }
+            None => (f64::INFINITY, 0),
+        };
         self.times.gather += clock.elapsed();
 
         // 6. Wall forces and servo control.
         let clock = Instant::now();
-        sum_wall_forces(&mut self.walls, wall_contacts);
+        sum_wall_forces(
+            &mut self.walls,
+            wall_contacts,
+            &self.balls.radius,
+            &self.balls.mass,
+        );
         // The servo gain divides by the timestep; before the first step there is none to use.
         let servo_dt = dt.max(self.dt);
         if servo_dt > 0.0 {
@@ -991,6 +1060,12 @@ impl<S: Space> World<S> {
 
         // Commit.
         let time = self.time + dt;
+        if fresh.is_some() {
+            self.stiffness = fresh;
+        }
+        if !failures.is_empty() {
+            self.stiffness = None;
+        }
         for (k, BondFailure { failure, point }) in failures {
             let pair = self.bonds.contacts.pairs[k];
             self.bonds.intact[k] = false;
@@ -1019,8 +1094,7 @@ impl<S: Space> World<S> {
         std::mem::swap(&mut b.spin, &mut s.spin);
         std::mem::swap(&mut b.force, &mut s.force);
         std::mem::swap(&mut b.moment, &mut s.moment);
-        self.critical_dt = g.critical_dt;
-        self.limiting_ball = g.limiting_ball;
+        (self.critical_dt, self.limiting_ball) = critical;
         self.max_speed = speed;
         Ok(())
     }
@@ -1134,6 +1208,35 @@ impl<S: Space> World<S> {
             }
         }
         (linear, joint)
+    }
+}
+
+/// Per ball, the stiffness of the contacts whose stiffness is fixed between list builds (linear, intact bonds,
+/// walls: every listed pair counts, touching or not, see `timestep.rs`), and the critical timestep it sets.
+#[derive(Clone, Debug)]
+struct FixedStiffness {
+    sums: Vec<BallStiffness>,
+    critical: (f64, usize),
+}
+
+fn fixed_stiffness<S: Space, L: PairModel<S>, B: PairModel<S>>(
+    view: &BallView<S>,
+    linear_model: &L,
+    linear: &PairContacts<L::State, S>,
+    bond_model: &B,
+    bonds: &PairContacts<B::State, S>,
+    (walls, wall_contacts): (&[Wall<S>], &WallContacts<S>),
+    balls: &Balls<S>,
+) -> FixedStiffness {
+    let mut sums = vec![BallStiffness::default(); view.radius.len()];
+    add_stiffness(&mut sums, linear, &linear.state.cur, linear_model, view);
+    add_stiffness(&mut sums, bonds, &bonds.state.cur, bond_model, view);
+    add_wall_stiffness(&mut sums, wall_contacts, view.radius, |k| {
+        wall_stiffness(walls, wall_contacts, k, view.radius, view.mass)
+    });
+    FixedStiffness {
+        critical: critical_dt(balls, &sums),
+        sums,
     }
 }
 

@@ -227,6 +227,9 @@ fn hello_restitution_matches_the_closed_form() {
 
 /// A 2D micro file: the parameters of `calib/examples/table2.toml` on a rectangle `width` x 2 `width`, at a
 /// porosity this packing protocol reaches in 2D.
+/// Width of the specimen the strength example runs on under valgrind and as C++.
+const STRENGTH_TINY_MM: u32 = 20;
+
 fn micro_2d(width_mm: u32) -> PathBuf {
     let table2 = std::fs::read_to_string(root().join("calib/examples/table2.toml")).unwrap();
     let micro = &table2[..table2
@@ -312,7 +315,9 @@ fn strength_tests_equal_the_rust_lab_tests() {
     assert!(breaks > 0.0, "{out}");
     assert_eq!(value(&out, "valid_breaks"), breaks, "{out}");
 
-    run_under_valgrind(&exe, &[micro_2d(15).to_str().unwrap()]);
+    // The smallest specimen whose Brazilian disc is more than a handful of balls (15 mm gives 13 balls and one
+    // bond, which may or may not lie on the load path): the strength tests must find a strength to report.
+    run_under_valgrind(&exe, &[micro_2d(STRENGTH_TINY_MM).to_str().unwrap()]);
 }
 
 /// Figure 6 on a 30 x 15 mm specimen sheared 1.5 mm: the program checks that JSC slides at mu sigma_n and
@@ -391,13 +396,14 @@ fn errors_are_reported_and_crash_nothing() {
 #[test]
 fn c_examples_compile_and_run_as_cpp17() {
     let tiny = micro_2d(15);
+    let tiny_strength = micro_2d(STRENGTH_TINY_MM);
     let tiny_figure6 = figure6_micro(10, 5);
     for (source, args) in [
         ("hello.c", vec![]),
         ("errors.c", vec![]),
         ("joint.c", vec![]),
         ("ucs.c", vec![tiny.to_str().unwrap(), "2", "1"]),
-        ("strength.c", vec![tiny.to_str().unwrap()]),
+        ("strength.c", vec![tiny_strength.to_str().unwrap()]),
         ("shear.c", vec![tiny_figure6.to_str().unwrap(), "1e-4", "1"]),
     ] {
         let exe = build(source, Lang::Cxx17, Link::Static);

@@ -2,7 +2,7 @@
 //! friction, optional normal and shear dashpots. Stiffnesses come from the deformability method,
 //! `k_n = E* A / L`, `k_s = k_n / kappa*`.
 
-use super::{BallView, ContactOut, ContactState, PairModel};
+use super::{BallView, ContactOut, ContactState, PairModel, Stiffness};
 use crate::error::{non_negative, positive, Result};
 use crate::space::{carry_shear, Space, Vector};
 
@@ -44,20 +44,23 @@ impl LinearParams {
     pub fn law<S: Space>(&self, r: f64, length: f64, mass: f64) -> LinearLaw {
         let kn = self.modulus * S::contact_area(r) / length;
         let ks = kn / self.stiffness_ratio;
-        // Most rock tests run without dashpots; skip their square roots in the hot loop then.
-        let dashpot = |beta: f64, k: f64| {
-            if beta > 0.0 {
-                2.0 * beta * (mass * k).sqrt()
-            } else {
-                0.0
-            }
+        // Most rock tests run without dashpots; skip the square root in the hot loop then. Both dashpots
+        // share it: `sqrt(m k_s) = sqrt(m k_n) / sqrt(kappa)`.
+        let (cn, cs) = if self.normal_damping > 0.0 || self.shear_damping > 0.0 {
+            let critical = 2.0 * (mass * kn).sqrt();
+            (
+                self.normal_damping * critical,
+                self.shear_damping * critical / self.stiffness_ratio.sqrt(),
+            )
+        } else {
+            (0.0, 0.0)
         };
         LinearLaw {
             kn,
             ks,
             friction: self.friction,
-            cn: dashpot(self.normal_damping, kn),
-            cs: dashpot(self.shear_damping, ks),
+            cn,
+            cs,
         }
     }
 }
@@ -152,14 +155,10 @@ impl LinearLaw {
         let elastic_normal = self.kn * overlap;
         let mut shear = carried - vs * (self.ks * dt * fraction);
         let limit = self.friction * elastic_normal;
-        let magnitude = shear.norm();
-        let sliding = magnitude > limit;
+        // Squared, so a sticking contact (most of them) takes no root.
+        let sliding = shear.norm2() > limit * limit;
         if sliding {
-            shear = if magnitude > 0.0 {
-                shear * (limit / magnitude)
-            } else {
-                shear
-            };
+            shear = shear * (limit / shear.norm());
         }
         // The full normal dashpot (PFC's mode 0): while the balls separate the total normal force may pull, which
         // is what makes the contact the damped linear oscillator whose restitution has a closed form.
@@ -194,9 +193,19 @@ pub struct TooDeep {
     pub overlap: f64,
 }
 
+impl LinearPairs<'_> {
+    #[inline(always)]
+    fn law<S: Space>(&self, (i, j): (usize, usize), balls: &BallView<S>) -> LinearLaw {
+        let (ri, rj) = (balls.radius[i], balls.radius[j]);
+        self.params
+            .law::<S>(ri.min(rj), ri + rj, balls.effective_mass(i, j))
+    }
+}
+
 impl<S: Space> PairModel<S> for LinearPairs<'_> {
     type State = LinearState<S>;
     type Event = TooDeep;
+    const DYNAMIC_STIFFNESS: bool = false;
 
     #[inline(always)]
     fn update(
@@ -207,32 +216,48 @@ impl<S: Space> PairModel<S> for LinearPairs<'_> {
         old: &LinearState<S>,
         dt: f64,
     ) -> (LinearState<S>, ContactOut<S>, Option<TooDeep>) {
-        let m = balls.pair(i, j);
-        let r = balls.radius[i].min(balls.radius[j]);
-        let law = self.params.law::<S>(
-            r,
-            balls.radius[i] + balls.radius[j],
-            balls.effective_mass(i, j),
-        );
+        let d = balls.position[j] - balls.position[i];
+        let dist = d.norm();
+        let gap = dist - balls.radius[i] - balls.radius[j];
+        if gap >= 0.0 {
+            // Apart (a neighbour-list pair within the skin, often a third of the list): no force, and only
+            // the gap is kept, to scale the first increment once they touch.
+            let state = LinearState {
+                gap,
+                normal: d * (1.0 / dist),
+                shear_force: S::V::zero(),
+            };
+            return (state, ContactOut::default(), None);
+        }
+        let m = balls.pair_along(i, j, d, dist);
         let kin = Kinematics {
             normal: m.normal,
             gap: m.gap,
             relative_velocity: m.relative_velocity,
             mean_spin: m.mean_spin,
         };
-        let (state, force) = law.update(old, &kin, dt);
-        let out = ContactOut {
-            force,
-            point: m.point,
-            couple: S::A::zero(),
-            kt: law.stiffness(),
-            ks: law.ks,
-            kr: 0.0,
-        };
+        let (state, force) = self.law((i, j), balls).update(old, &kin, dt);
+        let out = ContactOut::on_centre_line(force, m.normal, m.arms);
+        let r = balls.radius[i].min(balls.radius[j]);
         (
             state,
             out,
             (-m.gap > r).then_some(TooDeep { overlap: -m.gap }),
         )
+    }
+
+    fn stiffness(
+        &self,
+        _k: usize,
+        pair: (usize, usize),
+        balls: &BallView<S>,
+        _state: &LinearState<S>,
+    ) -> Stiffness {
+        let law = self.law(pair, balls);
+        Stiffness {
+            kt: law.stiffness(),
+            ks: law.ks,
+            kr: 0.0,
+        }
     }
 }

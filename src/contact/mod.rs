@@ -20,20 +20,61 @@ use crate::timestep::{ball_critical_dt, min_dt};
 
 /// Below this many items a parallel loop is not split further: rayon's overhead would exceed the work.
 pub const GRAIN: usize = 512;
-/// What a contact contributes to its two balls in one force pass.
+/// What a contact puts on its two balls in one force pass: the force on side 2 (side 1 gets its negative) and
+/// the moment about each ball's centre, so the gather only adds.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactOut<S: Space> {
-    /// Force on side 2 (side 1 gets its negative).
     pub force: S::V,
-    /// Where the force acts, for the moments about the ball centres.
-    pub point: S::V,
-    /// Pure couple on side 2 (side 1 gets its negative); only bonds carry one.
-    pub couple: S::A,
-    /// Translational stiffness, shear stiffness (whose lever arm adds rotational stiffness) and pure
-    /// rotational stiffness this contact adds to each of its balls, for the critical timestep.
+    pub moment1: S::A,
+    pub moment2: S::A,
+}
+
+impl<S: Space> ContactOut<S> {
+    /// `force` on side 2 acting on the line of centres (unit `normal` from ball 1 to ball 2), `arms` from the
+    /// two centres: both moments are `arm (f x n)`.
+    #[inline(always)]
+    pub fn on_centre_line(force: S::V, normal: S::V, arms: (f64, f64)) -> Self {
+        let t = S::cross(force, normal);
+        ContactOut {
+            force,
+            moment1: t * arms.0,
+            moment2: t * arms.1,
+        }
+    }
+
+    /// `force` on side 2 acting at `point`, with a pure `couple` on side 2 (bonds), between balls at `x1`, `x2`.
+    #[inline(always)]
+    pub fn at(force: S::V, point: S::V, couple: S::A, x1: S::V, x2: S::V) -> Self {
+        ContactOut {
+            force,
+            moment1: S::cross(point - x1, -force) + -couple,
+            moment2: S::cross(point - x2, force) + couple,
+        }
+    }
+}
+
+/// Stiffness a contact adds to each of its balls, for the critical timestep: translational, shear (whose
+/// lever arm adds rotational stiffness) and pure rotational.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stiffness {
     pub kt: f64,
     pub ks: f64,
     pub kr: f64,
+}
+
+/// A ball's summed translational and rotational contact stiffness.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BallStiffness {
+    pub kt: f64,
+    pub kr: f64,
+}
+
+impl BallStiffness {
+    #[inline(always)]
+    fn add(&mut self, s: Stiffness, radius: f64) {
+        self.kt += s.kt;
+        self.kr += s.ks * (radius * radius) + s.kr;
+    }
 }
 
 /// A committed array and the one the running step writes; `commit` makes the written one current.
@@ -83,6 +124,10 @@ pub trait PairModel<S: Space>: Sync {
     type State: ContactState;
     /// What the pass reports besides forces.
     type Event: Send;
+    /// Whether the stiffness changes with the state from step to step (the MSJCM stiffens as it closes). A
+    /// static model's stiffness is summed once per neighbour-list build (and after a bond breaks), not in
+    /// every step.
+    const DYNAMIC_STIFFNESS: bool;
     fn update(
         &self,
         k: usize,
@@ -91,6 +136,14 @@ pub trait PairModel<S: Space>: Sync {
         old: &Self::State,
         dt: f64,
     ) -> (Self::State, ContactOut<S>, Option<Self::Event>);
+    /// The stiffness of contact `k` in `state`.
+    fn stiffness(
+        &self,
+        k: usize,
+        pair: (usize, usize),
+        balls: &BallView<S>,
+        state: &Self::State,
+    ) -> Stiffness;
 }
 
 /// Runs `model` over every contact of `list`, writing the step's state and output; returns the events in
@@ -418,6 +471,8 @@ pub struct PairMotion<S: Space> {
     pub normal: S::V,
     pub gap: f64,
     pub point: S::V,
+    /// Distances from ball 1's and ball 2's centre to the point.
+    pub arms: (f64, f64),
     pub relative_velocity: S::V,
     pub relative_spin: S::A,
     pub mean_spin: S::A,
@@ -437,7 +492,12 @@ impl<S: Space> BallView<'_, S> {
     #[inline(always)]
     pub fn pair(&self, i: usize, j: usize) -> PairMotion<S> {
         let d = self.position[j] - self.position[i];
-        let dist = d.norm();
+        self.pair_along(i, j, d, d.norm())
+    }
+
+    /// [`BallView::pair`] with the centre-to-centre vector `d` and its length already known.
+    #[inline(always)]
+    pub fn pair_along(&self, i: usize, j: usize, d: S::V, dist: f64) -> PairMotion<S> {
         let (ri, rj) = (self.radius[i], self.radius[j]);
         // Coincident centres have no normal; any unit vector will do, the overlap check rejects the pair.
         let normal = if dist > 0.0 {
@@ -446,14 +506,16 @@ impl<S: Space> BallView<'_, S> {
             S::V::from_fn(|k| if k == 0 { 1.0 } else { 0.0 })
         };
         let gap = dist - ri - rj;
-        let point = self.position[i] + normal * (ri + 0.5 * gap);
-        let surface =
-            |b: usize| self.velocity[b] + S::spin_cross(self.spin[b], point - self.position[b]);
+        let arms = (ri + 0.5 * gap, rj + 0.5 * gap);
+        // The point is `arms.0 n` from ball 1's centre and `-arms.1 n` from ball 2's, so the two surface
+        // velocities `v + w x r` differ by one cross product.
+        let spin = self.spin[j] * arms.1 + self.spin[i] * arms.0;
         PairMotion {
             normal,
             gap,
-            point,
-            relative_velocity: surface(j) - surface(i),
+            point: self.position[i] + normal * arms.0,
+            arms,
+            relative_velocity: self.velocity[j] - self.velocity[i] - S::spin_cross(spin, normal),
             relative_spin: self.spin[j] - self.spin[i],
             mean_spin: (self.spin[i] + self.spin[j]) * 0.5,
         }
@@ -484,69 +546,91 @@ pub struct BallSums<'a, S: Space> {
     pub moment: &'a mut [S::A],
 }
 
-/// What the gather found besides the sums.
-pub struct Gathered {
-    pub critical_dt: f64,
-    pub limiting_ball: usize,
-    /// The first ball whose force or moment is not finite.
-    pub bad: Option<usize>,
-}
-
 /// Sums the step's output of every ball-ball list (in the order given) and then of the wall contacts onto the
-/// balls at `position`, each ball reading its own contacts in a fixed order (no shared accumulation, so the
-/// sums do not depend on the thread count); also the critical timestep from the stiffnesses.
+/// balls, each ball reading its own contacts in a fixed order (no shared accumulation, so the sums do not
+/// depend on the thread count). Returns the first ball whose force or moment is not finite.
 pub fn gather<S: Space>(
-    b: &Balls<S>,
-    position: &[S::V],
     lists: &[Outputs<S>],
     walls: &WallContacts<S>,
     sums: BallSums<S>,
-) -> Gathered {
-    let x = position;
-    let (dt, limiting, bad) = sums
-        .force
+) -> Option<usize> {
+    sums.force
         .par_iter_mut()
         .zip(sums.moment.par_iter_mut())
         .enumerate()
         .with_min_len(GRAIN)
-        .map(|(i, (force, moment))| {
-            let (mut f, mut m, mut kt, mut kr) = (S::V::zero(), S::A::zero(), 0.0, 0.0);
-            let r2 = b.radius[i] * b.radius[i];
-            let mut add = |o: &ContactOut<S>, side2: bool| {
-                let (fo, co) = if side2 {
-                    (o.force, o.couple)
-                } else {
-                    (-o.force, -o.couple)
-                };
-                f += fo;
-                m += S::cross(o.point - x[i], fo) + co;
-                kt += o.kt;
-                kr += o.ks * r2 + o.kr;
-            };
+        .filter_map(|(i, (force, moment))| {
+            let (mut f, mut m) = (S::V::zero(), S::A::zero());
             for list in lists {
                 for &e in list.adjacency.of(i) {
-                    add(&list.out[(e >> 1) as usize], e & 1 == 1);
+                    let o = &list.out[(e >> 1) as usize];
+                    if e & 1 == 1 {
+                        f += o.force;
+                        m += o.moment2;
+                    } else {
+                        f -= o.force;
+                        m += o.moment1;
+                    }
                 }
             }
             for k in walls.of(i) {
-                add(&walls.out.nxt[k], false);
+                let o = &walls.out.nxt[k];
+                f -= o.force;
+                m += o.moment1;
             }
             *force = f;
             *moment = m;
-            let dt = ball_critical_dt(b.mass[i], b.inertia[i], kt, kr, b.fixity[i]);
-            let finite = f.is_finite() && m.is_finite();
-            (dt, i, if finite { usize::MAX } else { i })
+            (!(f.is_finite() && m.is_finite())).then_some(i)
         })
-        .reduce(
-            || (f64::INFINITY, usize::MAX, usize::MAX),
-            |a, c| {
-                let (dt, i) = min_dt((a.0, a.1), (c.0, c.1));
-                (dt, i, a.2.min(c.2))
-            },
-        );
-    Gathered {
-        critical_dt: dt,
-        limiting_ball: limiting,
-        bad: (bad != usize::MAX).then_some(bad),
-    }
+        .min()
+}
+
+/// Adds the stiffness of every contact of `list` (in `states`) to its balls' sums, each ball in its contacts'
+/// order.
+pub fn add_stiffness<S: Space, M: PairModel<S>>(
+    sums: &mut [BallStiffness],
+    list: &PairContacts<M::State, S>,
+    states: &[M::State],
+    model: &M,
+    balls: &BallView<S>,
+) {
+    sums.par_iter_mut()
+        .enumerate()
+        .with_min_len(GRAIN)
+        .for_each(|(i, sum)| {
+            for &e in list.adjacency.of(i) {
+                let k = (e >> 1) as usize;
+                let pair = (list.pairs[k].0 as usize, list.pairs[k].1 as usize);
+                sum.add(model.stiffness(k, pair, balls, &states[k]), balls.radius[i]);
+            }
+        });
+}
+
+/// Adds each ball's wall contacts' stiffness (`stiffness(k)` of contact `k`) to its sum.
+pub fn add_wall_stiffness<S: Space>(
+    sums: &mut [BallStiffness],
+    walls: &WallContacts<S>,
+    radius: &[f64],
+    stiffness: impl Fn(usize) -> Stiffness + Sync,
+) {
+    sums.par_iter_mut()
+        .enumerate()
+        .with_min_len(GRAIN)
+        .for_each(|(i, sum)| {
+            for k in walls.of(i) {
+                sum.add(stiffness(k), radius[i]);
+            }
+        });
+}
+
+/// The critical timestep of the balls with these stiffness sums, and the ball that sets it.
+pub fn critical_dt<S: Space>(b: &Balls<S>, sums: &[BallStiffness]) -> (f64, usize) {
+    sums.par_iter()
+        .enumerate()
+        .with_min_len(GRAIN)
+        .map(|(i, s)| {
+            let dt = ball_critical_dt(b.mass[i], b.inertia[i], s.kt, s.kr, b.fixity[i]);
+            (dt, i)
+        })
+        .reduce(|| (f64::INFINITY, usize::MAX), min_dt)
 }

@@ -3,7 +3,7 @@
 //! tension when `sigma = -F_n/A + |M_b| Rbar / I >= sigma_c`, or in shear when
 //! `tau = |F_s|/A + |M_t| Rbar / J >= c + (F_n / A) tan(phi)`.
 
-use super::{BallView, ContactOut, ContactState, PairContacts, PairModel};
+use super::{BallView, ContactOut, ContactState, PairContacts, PairModel, Stiffness};
 use crate::error::{non_negative, positive, Error, Result};
 use crate::rng::Rng;
 use crate::space::{carry_shear, Section, Space, Vector};
@@ -288,8 +288,8 @@ impl<S: Space> Bonds<S> {
     }
 
     /// Keeps the bonds `map` gives a new pair (see [`PairContacts::remap`]).
-    pub(crate) fn remap(&mut self, balls: usize, map: impl Fn(u32) -> Option<u32>) {
-        let kept = self.contacts.remap(balls, map, false);
+    pub(crate) fn remap(&mut self, balls: usize, map: impl Fn(u32) -> Option<u32>, sorted: bool) {
+        let kept = self.contacts.remap(balls, map, sorted);
         self.geometry = kept.iter().map(|&k| self.geometry[k]).collect();
         self.intact = kept.iter().map(|&k| self.intact[k]).collect();
     }
@@ -323,6 +323,7 @@ pub struct BondFailure<S: Space> {
 impl<S: Space> PairModel<S> for BondPairs<'_> {
     type State = BondState<S>;
     type Event = BondFailure<S>;
+    const DYNAMIC_STIFFNESS: bool = false;
 
     #[inline(always)]
     fn update(
@@ -345,19 +346,31 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
         };
         let g = &self.geometry[k];
         let u = g.update(old, &kin, dt);
-        let (kt, kr) = g.stiffness();
-        let out = ContactOut {
-            force: u.force,
-            point: m.point,
-            couple: u.couple,
-            kt,
-            ks: g.ks * g.section.area,
-            kr,
-        };
+        let (xi, xj) = (balls.position[i], balls.position[j]);
+        let out = ContactOut::at(u.force, m.point, u.couple, xi, xj);
         let event = u.failure.map(|failure| BondFailure {
             failure,
             point: m.point,
         });
         (u.state, out, event)
+    }
+
+    fn stiffness(
+        &self,
+        k: usize,
+        _pair: (usize, usize),
+        _balls: &BallView<S>,
+        _state: &BondState<S>,
+    ) -> Stiffness {
+        if !self.intact[k] {
+            return Stiffness::default();
+        }
+        let g = &self.geometry[k];
+        let (kt, kr) = g.stiffness();
+        Stiffness {
+            kt,
+            ks: g.ks * g.section.area,
+            kr,
+        }
     }
 }

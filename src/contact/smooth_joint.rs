@@ -10,7 +10,7 @@
 //! stiffness of the step's start is kept ([`ClosureUpdate::Forward`]) to show the error it makes.
 
 use super::parallel_bond::{BondFailure, BreakMode, Failure, Strength};
-use super::{BallView, ContactOut, ContactState, PairModel};
+use super::{BallView, ContactOut, ContactState, PairModel, Stiffness};
 use crate::error::{non_negative, positive, Error, Result};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
@@ -107,6 +107,12 @@ impl JointParams {
     #[inline(always)]
     pub fn stress(&self, u: f64) -> f64 {
         closure_stress(u, self.normal_stiffness, self.closure_rate)
+    }
+
+    /// The contact area between balls of radii `r1` and `r2`.
+    #[inline(always)]
+    pub fn area<S: Space>(&self, r1: f64, r2: f64) -> f64 {
+        S::bond_section(self.radius_multiplier * r1.min(r2)).area
     }
 
     /// Tangent normal stiffness per unit area at stress `sigma`.
@@ -259,6 +265,7 @@ fn normal_step(p: &JointParams, bonded: bool, u0: f64, sigma0: f64, du: f64) -> 
 impl<S: Space> PairModel<S> for JointPairs<'_, S> {
     type State = SmoothJointState<S>;
     type Event = JointEvent<S>;
+    const DYNAMIC_STIFFNESS: bool = true;
 
     #[inline(always)]
     fn update(
@@ -271,7 +278,7 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
     ) -> (SmoothJointState<S>, ContactOut<S>, Option<JointEvent<S>>) {
         let p = &self.params[old.joint as usize];
         let (ri, rj) = (balls.radius[i], balls.radius[j]);
-        let area = S::bond_section(p.radius_multiplier * ri.min(rj)).area;
+        let area = p.area::<S>(ri, rj);
         let d = balls.position[j] - balls.position[i];
         let dist = d.norm();
         let gap = dist - ri - rj;
@@ -282,12 +289,8 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
         };
         let point = balls.position[i] + along * (ri + 0.5 * gap);
         let n = old.normal;
-        let stiffness = |sigma: f64| (p.tangent(sigma.max(0.0)) + p.shear_stiffness) * area;
-        let idle = |state: SmoothJointState<S>| ContactOut {
-            point,
-            kt: stiffness(state.normal_force / area),
-            ..ContactOut::default()
-        };
+        let (xi, xj) = (balls.position[i], balls.position[j]);
+        let idle = |_: SmoothJointState<S>| ContactOut::default();
         // Centre motion only: the joint is the interface between two blocks, and a ball spinning about its
         // centre does not move it (physics.md; as YADE's JCFpm).
         let rel = (balls.velocity[j] - balls.velocity[i]) * dt;
@@ -336,12 +339,7 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
                 engaged: true,
                 ..*old
             };
-            let out = ContactOut {
-                force: n * state.normal_force + shear,
-                point,
-                kt: stiffness(sigma),
-                ..ContactOut::default()
-            };
+            let out = ContactOut::at(n * state.normal_force + shear, point, S::A::zero(), xi, xj);
             return (state, out, None);
         }
         let sigma0 = old.normal_force / area;
@@ -393,15 +391,25 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
         state.closure = u;
         state.normal_force = sigma * area;
         state.shear_force = shear;
-        let out = ContactOut {
-            force: n * state.normal_force + shear,
-            point,
-            couple: S::A::zero(),
-            kt: stiffness(sigma),
-            ks: 0.0,
-            kr: 0.0,
-        };
+        let out = ContactOut::at(n * state.normal_force + shear, point, S::A::zero(), xi, xj);
         (state, out, event)
+    }
+
+    /// The tangent normal stiffness at the contact's stress plus the shear stiffness, times the area.
+    fn stiffness(
+        &self,
+        _k: usize,
+        (i, j): (usize, usize),
+        balls: &BallView<S>,
+        state: &SmoothJointState<S>,
+    ) -> Stiffness {
+        let p = &self.params[state.joint as usize];
+        let area = p.area::<S>(balls.radius[i], balls.radius[j]);
+        let sigma = state.normal_force / area;
+        Stiffness {
+            kt: (p.tangent(sigma.max(0.0)) + p.shear_stiffness) * area,
+            ..Stiffness::default()
+        }
     }
 }
 

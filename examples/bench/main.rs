@@ -16,7 +16,11 @@
 //!   (`World::bond_count`), both read at the end of the timed run. Ball-wall contacts and Verlet-list pairs
 //!   that are not touching are not counted, although the kernel evaluates them too.
 
+mod lab;
+mod peers;
+
 use std::fmt::Write as _;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -30,6 +34,14 @@ use rockdem::{
 enum SceneKind {
     Granular,
     Bonded,
+    /// The peers' S1: a settled granular packing read from `--input`.
+    S1,
+    /// The peers' S2: a bonded cylinder read from `--input`, loaded by its end layers.
+    S2,
+    /// A virtual uniaxial compression test of the specimen `--micro` describes.
+    Ucs,
+    /// A virtual direct shear test of the specimen `--micro` describes, cut by its joint.
+    Shear,
 }
 
 impl SceneKind {
@@ -37,6 +49,10 @@ impl SceneKind {
         match self {
             SceneKind::Granular => "granular",
             SceneKind::Bonded => "bonded",
+            SceneKind::S1 => "s1",
+            SceneKind::S2 => "s2",
+            SceneKind::Ucs => "ucs",
+            SceneKind::Shear => "shear",
         }
     }
 }
@@ -65,6 +81,22 @@ struct Args {
     /// Granular scene: most steps of the soft first settling stage.
     #[arg(long, default_value_t = 40_000)]
     settle_max_steps: u64,
+    /// S1 and S2: the packing file (`../shared/bench/peers/common/s1_settled.txt`, `s2_cyl_typed.txt`).
+    #[arg(long)]
+    input: Option<PathBuf>,
+    /// Untimed steps before the timed ones (default: 2000 for S1, whose contact history the peers rebuild
+    /// first, else 1, which builds the neighbour lists).
+    #[arg(long)]
+    warmup: Option<u64>,
+    /// Renumber the balls along a space-filling curve before running (World::sort_balls).
+    #[arg(long)]
+    sort: bool,
+    /// Ucs and shear: the micro-parameter file of the specimen.
+    #[arg(long)]
+    micro: Option<PathBuf>,
+    /// Ucs and shear: dimension of the specimen.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(2..=3))]
+    dim: u64,
 }
 
 // ---- scene parameters -------------------------------------------------------------------------------------
@@ -455,6 +487,14 @@ fn thread_times() -> Option<ThreadTimes> {
     Some(t)
 }
 
+/// `VmHWM` of `/proc/self/status` in bytes: the most memory the process has held resident.
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
 fn stage_delta(after: StageTimes, before: StageTimes) -> StageTimes {
     StageTimes {
         timestep: after.timestep.saturating_sub(before.timestep),
@@ -530,6 +570,8 @@ struct Report {
     cpu: Option<ThreadTimes>,
     /// Top and bottom platen stress at the end, bonded scene only.
     platen_stress: Option<(f64, f64)>,
+    /// The process's peak resident memory, where the platform reports it.
+    peak_rss: Option<u64>,
 }
 
 impl Report {
@@ -565,6 +607,7 @@ impl Report {
                 .platens
                 .as_ref()
                 .map(|p| (p.top_stress(w), p.bottom_stress(w))),
+            peak_rss: peak_rss(),
         }
     }
 
@@ -655,6 +698,13 @@ impl Report {
                 c.running, c.waiting
             );
         }
+        if let Some(b) = self.peak_rss {
+            let _ = writeln!(
+                o,
+                "peak memory        {:.1} MiB resident",
+                b as f64 / 1048576.0
+            );
+        }
         let _ = writeln!(o, "stage times        seconds      % of wall");
         for (name, t) in self
             .stages
@@ -713,6 +763,9 @@ impl Report {
                 num(c.running),
                 num(c.waiting)
             );
+        }
+        if let Some(b) = self.peak_rss {
+            let _ = write!(o, ",\"peak_rss_bytes\":{b}");
         }
         o.push_str(",\"stages\":{");
         for (k, (name, t)) in self.stage_rows().into_iter().enumerate() {
@@ -790,16 +843,33 @@ fn run(args: &Args) -> rockdem::Result<Report> {
         .map_err(|_| rockdem::Error::invalid("balls", "too many for this platform"))?;
     let threads = usize::try_from(args.threads)
         .map_err(|_| rockdem::Error::invalid("threads", "too many for this platform"))?;
+    let input = || {
+        args.input
+            .as_deref()
+            .ok_or_else(|| rockdem::Error::invalid("input", "this scene reads --input FILE"))
+    };
     let mut scene = match args.scene {
         SceneKind::Granular => granular_scene(balls, args.seed)?,
         SceneKind::Bonded => bonded_scene(balls, args.seed)?,
+        SceneKind::S1 => peers::s1_scene(input()?)?,
+        SceneKind::S2 => peers::s2_scene(input()?, args.seed)?,
+        SceneKind::Ucs | SceneKind::Shear => {
+            return Err(rockdem::Error::invalid(
+                "scene",
+                "a virtual test has no world scene",
+            ))
+        }
     };
     scene.world.set_threads(threads)?;
+    if args.sort {
+        scene.world.sort_balls();
+    }
     let settling = match args.scene {
         SceneKind::Granular => Some(settle(&mut scene.world, args.settle_max_steps)?),
-        // One untimed step builds the neighbour lists, as settling does for the granular scene.
-        SceneKind::Bonded => {
-            scene.world.cycle(1)?;
+        // Untimed steps build the neighbour lists (and for S1 the contact history, as the peers do).
+        _ => {
+            let default = if args.scene == SceneKind::S1 { 2000 } else { 1 };
+            scene.world.cycle(args.warmup.unwrap_or(default).max(1))?;
             None
         }
     };
@@ -809,13 +879,13 @@ fn run(args: &Args) -> rockdem::Result<Report> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(report) => {
-            if args.json {
-                println!("{}", report.json());
-            } else {
-                print!("{}", report.text());
-            }
+    let report = match args.scene {
+        SceneKind::Ucs | SceneKind::Shear => lab::run(&args),
+        _ => run(&args).map(|r| if args.json { r.json() + "\n" } else { r.text() }),
+    };
+    match report {
+        Ok(text) => {
+            print!("{text}");
             ExitCode::SUCCESS
         }
         Err(e) => {
