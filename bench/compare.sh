@@ -7,6 +7,7 @@
 # --base REV   also build REV (default: the commit before the performance work) in a scratch worktree and time
 #              the virtual tests (3D and 2D UCS of calib/examples/table2.toml) on both builds
 # --skip-peers run only ours (the peers need: apt-get install -y lammps liggghts yade openmpi-bin)
+# --all-peers  also LIGGGHTS and YADE on S1 (the goals compare S1 with LAMMPS, S2 with YADE and LAMMPS)
 # --repeat N   run each throughput measurement N times and keep the median (default 1)
 #
 # Needs ../shared/bench (the shared scenes and the peers' scripts) beside the repository, or BENCH_SHARED set.
@@ -14,12 +15,13 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 shared=${BENCH_SHARED:-$here/../shared/bench}
 base=0dafe93
-peers=1 tests=1 repeat=1
+peers=1 tests=1 repeat=1 all=0
 while [ $# -gt 0 ]; do
   case $1 in
     --base) base=$2; shift 2 ;;
     --skip-peers) peers=0; shift ;;
     --skip-tests) tests=0; shift ;;
+    --all-peers) all=1; shift ;;
     --repeat) repeat=$2; shift 2 ;;
     *) echo "unknown argument $1" >&2; exit 2 ;;
   esac
@@ -51,13 +53,15 @@ for t in 1 2; do
   r[ours_s2_$t]=$(ours s2 s2_cyl_typed.txt 10000 "$t")
   if [ "$peers" = 1 ]; then
     r[lammps_s1_$t]=$(peer lammps s1 "$t")
-    r[liggghts_s1_$t]=$(peer liggghts s1 "$t")
-    r[yade_s1_$t]=$(peer yade s1 "$t")
+    if [ "$all" = 1 ]; then
+      r[liggghts_s1_$t]=$(peer liggghts s1 "$t")
+      r[yade_s1_$t]=$(peer yade s1 "$t")
+    fi
     r[yade_s2_$t]=$(peer yade s2 "$t")
     r[lammps_s2_$t]=$(peer lammps s2 "$t")
   fi
   if [ -d "$shared/roofline" ]; then
-    cp -r "$shared/roofline" "$out/roofline"
+    [ -d "$out/roofline" ] || cp -r "$shared/roofline" "$out/roofline"
     cargo build --release --quiet --manifest-path "$out/roofline/Cargo.toml" >&2
     r[roofline_s1_$t]=$(median "$out/roofline/target/release/roofline" "$common/s1_settled.txt" 5000 "$t")
   fi
@@ -81,32 +85,42 @@ if [ "$tests" = 1 ]; then
   git worktree add --detach "$out/base" "$base" >/dev/null 2>&1
   (cd "$out/base" && cargo build --release -p rockdem-calib --bin calibrate >&2)
   echo
-  echo "| virtual test | base $base [s] | this [s] | speed-up | E base / this [GPa] | UCS base / this [MPa] |"
-  echo "|---|---|---|---|---|---|"
+  echo "| virtual test | seeds | base $base [s] | this [s] | speed-up | E base / this [GPa] | UCS base / this [MPa] |"
+  echo "|---|---|---|---|---|---|---|"
+  # 3D: the shipped seed; 2D: eight seeds, since one 300-ball specimen's UCS moves by 10-20% with any change
+  # of rounding (a different specimen comes out of genesis), and only the means can agree within 1%.
   for dim in 3 2; do
+    seeds=1; [ $dim = 2 ] && seeds="1 2 3 4 5 6 7 8"
     for build in base this; do
       bin=$here/target/release/calibrate; [ $build = base ] && bin=$out/base/target/release/calibrate
-      start=$(date +%s.%N)
-      "$bin" measure ucs --micro "$here/calib/examples/table2.toml" --dim $dim --threads 2 --json > "$out/ucs_${dim}_$build.json"
-      end=$(date +%s.%N)
-      echo "$start $end" > "$out/time_${dim}_$build"
+      for seed in $seeds; do
+        sed "s/^seed = .*/seed = $seed/" "$here/calib/examples/table2.toml" > "$out/micro_$seed.toml"
+        start=$(date +%s.%N)
+        "$bin" measure ucs --micro "$out/micro_$seed.toml" --dim $dim --threads 2 --json > "$out/ucs_${dim}_${build}_$seed.json"
+        end=$(date +%s.%N)
+        echo "$start $end" > "$out/time_${dim}_${build}_$seed"
+      done
     done
-    python3 - "$out" "$dim" "$base" <<'EOF'
-import json, sys
-out, dim, base = sys.argv[1:]
+    python3 - "$out" "$dim" "$base" $seeds <<'EOF'
+import json, statistics, sys
+out, dim, base, *seeds = sys.argv[1:]
 def load(b):
-    j = json.load(open(f"{out}/ucs_{dim}_{b}.json"))
-    s, e = map(float, open(f"{out}/time_{dim}_{b}").read().split())
-    return j, e - s
-(a, ta), (b, tb) = load("base"), load("this")
-def get(j, *keys):
-    for k in keys:
-        for part in (j, j.get("result", {})):
-            if k in part:
-                return part[k]
-gpa = lambda j: get(j, "young_modulus_pa") / 1e9
-mpa = lambda j: get(j, "ucs_pa") / 1e6
-print(f"| {dim}D UCS, table2.toml | {ta:.1f} | {tb:.1f} | {ta / tb:.2f}x | {gpa(a):.4f} / {gpa(b):.4f} | {mpa(a):.4f} / {mpa(b):.4f} |")
+    runs = []
+    for s in seeds:
+        j = json.load(open(f"{out}/ucs_{dim}_{b}_{s}.json"))
+        t0, t1 = map(float, open(f"{out}/time_{dim}_{b}_{s}").read().split())
+        runs.append((j["young_modulus_pa"] / 1e9, j["ucs_pa"] / 1e6, t1 - t0))
+    return runs
+def show(values):
+    m = statistics.mean(values)
+    if len(values) < 2:
+        return f"{m:.4f}"
+    return f"{m:.3f} +- {statistics.stdev(values) / len(values) ** 0.5:.3f}"
+a, b = load("base"), load("this")
+ta, tb = sum(r[2] for r in a), sum(r[2] for r in b)
+col = lambda runs, k: [r[k] for r in runs]
+print(f"| {dim}D UCS, table2.toml | {len(seeds)} | {ta:.1f} | {tb:.1f} | {ta / tb:.2f}x | "
+      f"{show(col(a, 0))} / {show(col(b, 0))} | {show(col(a, 1))} / {show(col(b, 1))} |")
 EOF
   done
   git worktree remove --force "$out/base"

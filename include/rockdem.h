@@ -15,7 +15,8 @@
  *   Every other pointer must be valid for the length passed with it.
  * - Vectors are flat arrays of double: `dim` per ball for positions, velocities and forces; for spins and
  *   moments rd_world_spin_components per ball (1 in 2D, the rotation about z; 3 in 3D). Per-ball arrays are
- *   in ball order (the order of rd_world_get_ids; removing a ball moves the last ball into its slot) and
+ *   in ball order (the order of rd_world_get_ids; removing a ball moves the last ball into its slot, and
+ *   rd_world_sort_balls and the specimen generators renumber the balls along a space-filling curve) and
  *   their length must be exact: shorter is RD_BUFFER_TOO_SMALL, longer RD_INVALID_ARGUMENT (a 3D array
  *   passed to a 2D world). Fixed-size [3] fields of the report structs hold a 2D world in the xy plane:
  *   vectors use components 0 and 1, rotations component 2, the rest are 0.
@@ -1124,6 +1125,13 @@ rd_status rd_world_add_balls(rd_world *world,
  */
 rd_status rd_world_remove_ball(rd_world *world,
                                uint64_t id);
+
+/**
+ * Renumbers the balls along a space-filling curve through their positions, so neighbours in space are
+ * neighbours in memory and a step runs faster; ids, contacts and their history stay. Read rd_world_get_ids
+ * again afterwards: the ball order of every per-ball array changes.
+ */
+rd_status rd_world_sort_balls(rd_world *world);
 
 /**
  * Fixes a ball's translation and/or rotation: a fixed degree of freedom keeps the velocity or spin it was

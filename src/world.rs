@@ -16,7 +16,7 @@ use crate::contact::parallel_bond::{
 use crate::contact::smooth_joint::{JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
     add_stiffness, add_wall_stiffness, ball_removed, critical_dt, gather, pair_pass, BallStiffness,
-    BallSums, BallView, PairContacts, PairModel, WallContacts, GRAIN,
+    BallSums, BallView, PairContacts, PairModel, SecondOut, WallContacts, GRAIN,
 };
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::grid::{morton_order, near_pairs};
@@ -295,7 +295,7 @@ impl<S: Space> World<S> {
         let (n, map) = (self.balls.len(), ball_removed(to, from));
         self.linear.remap(n, &map, true);
         self.wall_contacts.remap(n, |(b, w)| Some((map(b)?, w)));
-        self.bonds.remap(n, &map, false);
+        self.bonds.remap(n, &map, true);
         self.joints.remove_ball(n, to, &map);
         self.reference.clear();
         self.stale = true;
@@ -513,7 +513,8 @@ impl<S: Space> World<S> {
     }
 
     fn finish_bonds(&mut self) {
-        self.bonds.contacts.index(self.balls.len());
+        // The passes run ball by ball over a list sorted by pair.
+        self.bonds.remap(self.balls.len(), Some, true);
         self.stale = true;
     }
 
@@ -568,7 +569,7 @@ impl<S: Space> World<S> {
             .map(|k| self.report(l.pairs[k], &l.out.cur[k]))
     }
 
-    fn report(&self, (i, j): (u32, u32), out: &crate::contact::ContactOut<S>) -> ContactReport<S> {
+    fn report(&self, (i, j): (u32, u32), out: &SecondOut<S>) -> ContactReport<S> {
         let b = &self.balls;
         let (i, j) = (i as usize, j as usize);
         ContactReport {
@@ -752,17 +753,23 @@ impl<S: Space> World<S> {
             .map(|&i| (b.force[i] + b.external_force[i] + self.settings.gravity * b.mass[i]).norm())
             .sum::<f64>()
             / free.len().max(1) as f64;
-        let touching = |states: &[LinearState<S>], outs: &[crate::contact::ContactOut<S>]| {
+        let touching = |states: &[LinearState<S>], forces: &mut dyn Iterator<Item = S::V>| {
             let touching: Vec<f64> = states
                 .iter()
-                .zip(outs)
+                .zip(forces)
                 .filter(|(s, _)| s.gap < 0.0)
-                .map(|(_, o)| o.force.norm())
+                .map(|(_, f)| f.norm())
                 .collect();
             touching
         };
-        let forces = touching(&self.linear.state.cur, &self.linear.out.cur);
-        let walls = touching(&self.wall_contacts.state.cur, &self.wall_contacts.out.cur);
+        let forces = touching(
+            &self.linear.state.cur,
+            &mut self.linear.out.cur.iter().map(|o| o.force),
+        );
+        let walls = touching(
+            &self.wall_contacts.state.cur,
+            &mut self.wall_contacts.out.cur.iter().map(|o| o.force),
+        );
         let carrying = self
             .bonds
             .contacts
@@ -945,7 +952,13 @@ impl<S: Space> World<S> {
         let linear_model = LinearPairs {
             params: &self.settings.linear,
         };
-        let fault = pair_pass(&view, linear, &linear_model, dt)
+        self.scratch.force.fill(S::V::zero());
+        self.scratch.moment.fill(S::A::zero());
+        let mut sums = BallSums {
+            force: &mut self.scratch.force,
+            moment: &mut self.scratch.moment,
+        };
+        let fault = pair_pass(&view, linear, &linear_model, dt, &mut sums)
             .first()
             .map(|&(k, TooDeep { overlap })| (linear.pairs[k].0, linear.pairs[k].1, overlap))
             .or_else(|| {
@@ -971,13 +984,13 @@ impl<S: Space> World<S> {
             geometry: &self.bonds.geometry,
             intact: &self.bonds.intact,
         };
-        let failures = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt);
+        let failures = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
         let joint_model = JointPairs {
             params: &self.joints.params,
             normals: &self.joints.normals,
             rest_heights: &self.joints.rest_heights,
         };
-        let joint_events = pair_pass(&view, joint_contacts, &joint_model, dt);
+        let joint_events = pair_pass(&view, joint_contacts, &joint_model, dt, &mut sums);
         let mut joint_breaks = Vec::new();
         for (k, event) in joint_events {
             match event {
@@ -1005,10 +1018,6 @@ impl<S: Space> World<S> {
         .into_iter()
         .filter(|o| !o.is_empty())
         .collect();
-        let sums = BallSums {
-            force: &mut self.scratch.force,
-            moment: &mut self.scratch.moment,
-        };
         if let Some(i) = gather(&outputs, wall_contacts, sums) {
             self.walls = walls_before;
             return Err(self.ball_fault(step, i, "contact force is no longer finite"));
@@ -1249,7 +1258,13 @@ fn law_of_motion<S: Space>(
     out: &mut Scratch<S>,
 ) -> Option<usize> {
     let alpha = s.local_damping;
-    let damp = |f: f64, v: f64| f - alpha * f.abs() * v.signum() * f64::from(v != 0.0);
+    let damp = |f: f64, v: f64| {
+        if alpha == 0.0 {
+            f
+        } else {
+            f - alpha * f.abs() * v.signum() * f64::from(v != 0.0)
+        }
+    };
     out.position
         .par_iter_mut()
         .zip(out.velocity.par_iter_mut())

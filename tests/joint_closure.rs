@@ -2,7 +2,9 @@
 //! cylinder) cut by a horizontal joint at mid-height: the SJCM (constant k_n^J) closes linearly, the MSJCM
 //! (`k_n^J = max(k_n_min^J, B^J sigma)`) exponentially, and the fitted B of `sigma = A exp(B D)` from the joint
 //! contacts' closure, and from the lab's measure (jointed minus intact shortening), is B^J within 10% (the
-//! paper: B^J = 31.0 /mm gave 28.9 /mm in PFC3D). Run with `--nocapture` for the figures.
+//! paper: B^J = 31.0 /mm gave 28.9 /mm in PFC3D). The 2D joint has about 20 contacts and the lab's measure
+//! also carries the rock's own cracking near the platens, so one specimen's lab B moves by 10-15% with the
+//! packing: the lab B is the mean over three seeds. Run with `--nocapture` for the figures.
 
 use std::path::Path;
 
@@ -11,9 +13,10 @@ use rockdem::lab::{closure, ClosureOptions, ClosureResult};
 use rockdem::micro::MicroParams;
 use rockdem::{JointParams, D2};
 
-fn table2_specimen() -> Specimen<D2> {
+fn table2_specimen(seed: u64) -> Specimen<D2> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
-    let micro = MicroParams::from_path(&path).expect("table2.toml");
+    let mut micro = MicroParams::from_path(&path).expect("table2.toml");
+    micro.seed = seed;
     let shape = SpecimenShape::from_micro(&micro, 2).expect("shape");
     let options = GenesisOptions {
         threads: 2,
@@ -45,7 +48,7 @@ fn run(specimen: &Specimen<D2>, b: f64) -> ClosureResult {
 
 #[test]
 fn sjcm_closes_linearly_msjcm_exponentially_with_b_from_the_joint() {
-    let specimen = table2_specimen();
+    let specimen = table2_specimen(1);
     let sjcm = run(&specimen, 0.0);
     let msjcm = run(&specimen, 31.0e3);
     assert!(
@@ -58,7 +61,13 @@ fn sjcm_closes_linearly_msjcm_exponentially_with_b_from_the_joint() {
         f.r2 > 0.98 && f.r2 > f.linear_r2,
         "MSJCM closure should be exponential: {f:?}"
     );
-    for (name, f) in [("contacts", f), ("lab", msjcm.lab_fit)] {
+    let mut lab = msjcm.lab_fit;
+    let others: f64 = [2, 3]
+        .iter()
+        .map(|&seed| run(&table2_specimen(seed), 31.0e3).lab_fit.b)
+        .sum();
+    lab.b = (lab.b + others) / 3.0;
+    for (name, f) in [("contacts", f), ("lab (mean of 3 seeds)", lab)] {
         assert!(
             (f.b / 31.0e3 - 1.0).abs() < 0.1,
             "fitted B ({name}) {} /mm against B^J 31 /mm",

@@ -95,22 +95,33 @@ fn break_bits<S: Space>(b: &BondBreak<S>) -> (u64, u64, Vec<u64>, u8, (u64, u64)
     )
 }
 
-fn identical_on_one_and_two_threads<S: Space>(per_axis: &[usize]) {
+fn identical_on_one_two_and_four_threads<S: Space>(per_axis: &[usize]) {
     let mut one = scene::<S>(per_axis, 1);
     let mut two = scene::<S>(per_axis, 2);
+    let mut four = scene::<S>(per_axis, 4);
     let n = one.balls().len();
     assert!(n > 2 * 512, "{n} balls do not split the parallel loops");
     let bonds = one.bond_count();
     let clock = std::time::Instant::now();
     let mut touching = 0;
-    for _ in 0..10 {
+    // Renumbered half way, with contacts, bonds and their history in place: the order the balls end in and
+    // every sum taken after it must not depend on the thread count either.
+    for chunk in 0..10 {
+        if chunk == 5 {
+            one.sort_balls();
+        }
         one.cycle(STEPS / 10).unwrap();
         touching = touching.max(one.contact_count());
     }
     let t1 = clock.elapsed();
     let clock = std::time::Instant::now();
-    two.cycle(STEPS).unwrap();
+    two.cycle(STEPS / 2).unwrap();
+    two.sort_balls();
+    two.cycle(STEPS - STEPS / 2).unwrap();
     let t2 = clock.elapsed();
+    four.cycle(STEPS / 2).unwrap();
+    four.sort_balls();
+    four.cycle(STEPS - STEPS / 2).unwrap();
     println!(
         "{}D: {n} balls, {bonds} bonds, {} broke, up to {touching} contacts touching; {STEPS} steps \
          ({:.2e} s) in {t1:.2?} (1 thread), {t2:.2?} (2 threads)",
@@ -136,6 +147,11 @@ fn identical_on_one_and_two_threads<S: Space>(per_axis: &[usize]) {
         "{} of {bonds} bonds broke: the scene does not exercise breaking",
         one.breaks().len()
     );
+    assert_identical(&one, &two);
+    assert_identical(&one, &four);
+}
+
+fn assert_identical<S: Space>(one: &World<S>, two: &World<S>) {
     let (a, b) = (one.balls(), two.balls());
     assert_eq!(a.id, b.id);
     assert!(
@@ -164,11 +180,11 @@ fn identical_on_one_and_two_threads<S: Space>(per_axis: &[usize]) {
 }
 
 #[test]
-fn one_and_two_threads_agree_bitwise_in_2d() {
-    identical_on_one_and_two_threads::<D2>(&[80, 50]);
+fn one_two_and_four_threads_agree_bitwise_in_2d() {
+    identical_on_one_two_and_four_threads::<D2>(&[80, 50]);
 }
 
 #[test]
-fn one_and_two_threads_agree_bitwise_in_3d() {
-    identical_on_one_and_two_threads::<D3>(&[15, 14, 13]);
+fn one_two_and_four_threads_agree_bitwise_in_3d() {
+    identical_on_one_two_and_four_threads::<D3>(&[15, 14, 13]);
 }

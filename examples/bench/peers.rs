@@ -169,7 +169,15 @@ pub fn s2_scene(path: &Path, seed: u64) -> rockdem::Result<Scene> {
         })?;
     let modulus = modulus_for(PEER_KN, &spheres);
     let linear = LinearParams::new(modulus, PEER_KAPPA, PEER_FRICTION);
-    let mut world = World::new(peer_settings(linear, 0.0, S2_LOCAL_DAMPING))?;
+    // Our critical-timestep estimate (`sqrt(m / K)` over every bond and listed pair, half the exact single-spring
+    // limit) puts the most-bonded balls just under the peers' 2e-6 s, which a fixed step may not exceed: S2
+    // runs at the automatic step instead. A step does the same work whatever its length, so the throughput
+    // compares; the report gives the step taken.
+    let settings = Settings {
+        fixed_dt: None,
+        ..peer_settings(linear, 0.0, S2_LOCAL_DAMPING)
+    };
+    let mut world = World::new(settings)?;
     let speed = 0.5 * S2_STRAIN_RATE * length;
     let mut ids = Vec::with_capacity(spheres.len());
     for s in &spheres {
@@ -208,7 +216,6 @@ pub fn s2_scene(path: &Path, seed: u64) -> rockdem::Result<Scene> {
             ("local_damping", S2_LOCAL_DAMPING),
             ("strain_rate_1_s", S2_STRAIN_RATE),
             ("platen_speed_m_s", speed),
-            ("timestep_s", PEER_DT),
             ("skin_m", PEER_SKIN),
         ],
         platens: None,

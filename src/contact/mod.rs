@@ -53,6 +53,14 @@ impl<S: Space> ContactOut<S> {
     }
 }
 
+/// What a ball-ball list keeps of a contact's output: its force and moment on the second ball. The first
+/// ball's share is summed by the pass itself, which runs ball by ball over each ball's own contacts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SecondOut<S: Space> {
+    pub force: S::V,
+    pub moment: S::A,
+}
+
 /// Stiffness a contact adds to each of its balls, for the critical timestep: translational, shear (whose
 /// lever arm adds rotational stiffness) and pure rotational.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -146,64 +154,128 @@ pub trait PairModel<S: Space>: Sync {
     ) -> Stiffness;
 }
 
-/// Runs `model` over every contact of `list`, writing the step's state and output; returns the events in
-/// contact order (so what is done with them does not depend on the thread count).
+/// Balls per parallel work item of a pass that runs ball by ball.
+const BALL_BLOCK: usize = GRAIN;
+
+/// Runs `model` over every contact of `list`, ball by ball: each ball's own contacts (it is side 1) are
+/// updated together, their share of force and moment added to the ball's `sums` on the spot, the second
+/// ball's share written for the gather. Returns the events in contact order (so what is done with them does
+/// not depend on the thread count).
 pub fn pair_pass<S: Space, M: PairModel<S>>(
     balls: &BallView<S>,
     list: &mut PairContacts<M::State, S>,
     model: &M,
     dt: f64,
+    sums: &mut BallSums<S>,
 ) -> Vec<(usize, M::Event)> {
-    let (pairs, cur) = (&list.pairs, &list.state.cur);
-    list.state
-        .nxt
-        .par_iter_mut()
-        .zip(list.out.nxt.par_iter_mut())
-        .enumerate()
-        .with_min_len(GRAIN)
-        .filter_map(|(k, (state, out))| {
-            let pair = (pairs[k].0 as usize, pairs[k].1 as usize);
-            let (s, o, event) = model.update(k, pair, balls, &cur[k], dt);
-            *state = s;
-            *out = o;
-            event.map(|e| (k, e))
+    if list.is_empty() {
+        return Vec::new();
+    }
+    let (pairs, cur, adjacency) = (&list.pairs, &list.state.cur, &list.adjacency);
+    // Each block of balls owns one run of the sorted list: split the step's arrays there, so every block
+    // writes only its own contacts and balls.
+    let n = sums.force.len();
+    let mut blocks = Vec::with_capacity(n.div_ceil(BALL_BLOCK));
+    let (mut state, mut out) = (&mut list.state.nxt[..], &mut list.out.nxt[..]);
+    let (mut force, mut moment) = (&mut sums.force[..], &mut sums.moment[..]);
+    for first in (0..n).step_by(BALL_BLOCK) {
+        let (start, end) = (
+            adjacency.owned_from(first),
+            adjacency.owned_from(first + BALL_BLOCK),
+        );
+        let width = (n - first).min(BALL_BLOCK);
+        let (s, s_rest) = std::mem::take(&mut state).split_at_mut(end - start);
+        let (o, o_rest) = std::mem::take(&mut out).split_at_mut(end - start);
+        let (f, f_rest) = std::mem::take(&mut force).split_at_mut(width);
+        let (m, m_rest) = std::mem::take(&mut moment).split_at_mut(width);
+        (state, out, force, moment) = (s_rest, o_rest, f_rest, m_rest);
+        blocks.push((first, start, s, o, f, m));
+    }
+    blocks
+        .into_par_iter()
+        .flat_map_iter(|(first, start, state, out, force, moment)| {
+            let mut events = Vec::new();
+            for (b, (f, m)) in force.iter_mut().zip(moment.iter_mut()).enumerate() {
+                let i = first + b;
+                for k in adjacency.owned(i) {
+                    let (s, o, event) =
+                        model.update(k, (i, pairs[k].1 as usize), balls, &cur[k], dt);
+                    state[k - start] = s;
+                    out[k - start] = SecondOut {
+                        force: o.force,
+                        moment: o.moment2,
+                    };
+                    *f -= o.force;
+                    *m += o.moment1;
+                    if let Some(e) = event {
+                        events.push((k, e));
+                    }
+                }
+            }
+            events
         })
         .collect()
 }
 
-/// For each ball, the contacts it takes part in, as `contact << 1 | side` with side 1 encoded as 0.
+/// For each ball, the contacts it is side 1 of (a run of the list, which is sorted by pair) and the
+/// contacts it is side 2 of.
 #[derive(Clone, Debug, Default)]
 pub struct Adjacency {
+    /// Contacts `owned[i]..owned[i + 1]` have ball `i` as side 1.
+    owned: Vec<u32>,
+    /// `incoming[offsets[i]..offsets[i + 1]]`: the contacts with ball `i` as side 2, in list order.
     offsets: Vec<u32>,
-    entries: Vec<u32>,
+    incoming: Vec<u32>,
 }
 
 impl Adjacency {
+    /// The adjacency of `pairs`, which must be sorted by their first ball.
     pub fn from_pairs(balls: usize, pairs: &[(u32, u32)]) -> Self {
+        debug_assert!(
+            pairs.windows(2).all(|w| w[0].0 <= w[1].0),
+            "pairs not sorted"
+        );
+        let mut owned = vec![0u32; balls + 1];
         let mut offsets = vec![0u32; balls + 1];
         for &(i, j) in pairs {
-            offsets[i as usize + 1] += 1;
+            owned[i as usize + 1] += 1;
             offsets[j as usize + 1] += 1;
         }
-        for b in 1..offsets.len() {
+        for b in 1..=balls {
+            owned[b] += owned[b - 1];
             offsets[b] += offsets[b - 1];
         }
         let mut fill = offsets.clone();
-        let mut entries = vec![0u32; 2 * pairs.len()];
-        for (k, &(i, j)) in pairs.iter().enumerate() {
-            let k = k as u32;
-            entries[fill[i as usize] as usize] = k << 1;
-            fill[i as usize] += 1;
-            entries[fill[j as usize] as usize] = (k << 1) | 1;
+        let mut incoming = vec![0u32; pairs.len()];
+        for (k, &(_, j)) in pairs.iter().enumerate() {
+            incoming[fill[j as usize] as usize] = k as u32;
             fill[j as usize] += 1;
         }
-        Adjacency { offsets, entries }
+        Adjacency {
+            owned,
+            offsets,
+            incoming,
+        }
+    }
+
+    /// Where the contacts of balls `ball..` start (the list's length past the last ball).
+    fn owned_from(&self, ball: usize) -> usize {
+        let last = self.owned.len().saturating_sub(1);
+        self.owned.get(ball.min(last)).map_or(0, |&k| k as usize)
     }
 
     #[inline(always)]
-    pub fn of(&self, ball: usize) -> &[u32] {
+    pub fn owned(&self, ball: usize) -> std::ops::Range<usize> {
+        match (self.owned.get(ball), self.owned.get(ball + 1)) {
+            (Some(&a), Some(&b)) => a as usize..b as usize,
+            _ => 0..0,
+        }
+    }
+
+    #[inline(always)]
+    pub fn incoming(&self, ball: usize) -> &[u32] {
         match (self.offsets.get(ball), self.offsets.get(ball + 1)) {
-            (Some(&a), Some(&b)) => &self.entries[a as usize..b as usize],
+            (Some(&a), Some(&b)) => &self.incoming[a as usize..b as usize],
             _ => &[],
         }
     }
@@ -214,7 +286,7 @@ impl Adjacency {
 pub struct PairContacts<St, S: Space> {
     pub pairs: Vec<(u32, u32)>,
     pub state: Buffered<St>,
-    pub out: Buffered<ContactOut<S>>,
+    pub out: Buffered<SecondOut<S>>,
     pub adjacency: Adjacency,
 }
 
@@ -238,7 +310,7 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
                 out.push(self.out.cur[old]);
             } else {
                 state.push(fresh(p.0, p.1));
-                out.push(ContactOut::default());
+                out.push(SecondOut::default());
             }
         }
         let adjacency = Adjacency::from_pairs(balls, &pairs);
@@ -254,23 +326,18 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
     pub fn from_sorted(balls: usize, contacts: Vec<((u32, u32), St)>) -> Self {
         let (pairs, state): (Vec<_>, Vec<_>) = contacts.into_iter().unzip();
         PairContacts {
-            out: Buffered::new(vec![ContactOut::default(); pairs.len()]),
+            out: Buffered::new(vec![SecondOut::default(); pairs.len()]),
             state: Buffered::new(state),
             adjacency: Adjacency::from_pairs(balls, &pairs),
             pairs,
         }
     }
 
-    /// Appends a contact; call [`PairContacts::index`] once all are added.
+    /// Appends a contact; put the list in order with [`PairContacts::remap`] once all are added.
     pub fn push(&mut self, pair: (u32, u32), state: St) {
         self.pairs.push(pair);
         self.state.push(state);
-        self.out.push(ContactOut::default());
-    }
-
-    /// Rebuilds the per-ball adjacency after contacts were pushed.
-    pub fn index(&mut self, balls: usize) {
-        self.adjacency = Adjacency::from_pairs(balls, &self.pairs);
+        self.out.push(SecondOut::default());
     }
 
     /// What the gather reads of this list in the running step.
@@ -531,7 +598,7 @@ impl<S: Space> BallView<'_, S> {
 #[derive(Clone, Copy)]
 pub struct Outputs<'a, S: Space> {
     adjacency: &'a Adjacency,
-    out: &'a [ContactOut<S>],
+    out: &'a [SecondOut<S>],
 }
 
 impl<S: Space> Outputs<'_, S> {
@@ -546,9 +613,10 @@ pub struct BallSums<'a, S: Space> {
     pub moment: &'a mut [S::A],
 }
 
-/// Sums the step's output of every ball-ball list (in the order given) and then of the wall contacts onto the
-/// balls, each ball reading its own contacts in a fixed order (no shared accumulation, so the sums do not
-/// depend on the thread count). Returns the first ball whose force or moment is not finite.
+/// Adds to each ball's sums (which hold what the passes gave it as side 1) what its contacts as side 2 of
+/// every ball-ball list (in the order given) and then its wall contacts put on it, each ball reading its own
+/// contacts in a fixed order (no shared accumulation, so the sums do not depend on the thread count). Returns
+/// the first ball whose force or moment is not finite.
 pub fn gather<S: Space>(
     lists: &[Outputs<S>],
     walls: &WallContacts<S>,
@@ -560,17 +628,12 @@ pub fn gather<S: Space>(
         .enumerate()
         .with_min_len(GRAIN)
         .filter_map(|(i, (force, moment))| {
-            let (mut f, mut m) = (S::V::zero(), S::A::zero());
+            let (mut f, mut m) = (*force, *moment);
             for list in lists {
-                for &e in list.adjacency.of(i) {
-                    let o = &list.out[(e >> 1) as usize];
-                    if e & 1 == 1 {
-                        f += o.force;
-                        m += o.moment2;
-                    } else {
-                        f -= o.force;
-                        m += o.moment1;
-                    }
+                for &k in list.adjacency.incoming(i) {
+                    let o = &list.out[k as usize];
+                    f += o.force;
+                    m += o.moment;
                 }
             }
             for k in walls.of(i) {
@@ -598,8 +661,8 @@ pub fn add_stiffness<S: Space, M: PairModel<S>>(
         .enumerate()
         .with_min_len(GRAIN)
         .for_each(|(i, sum)| {
-            for &e in list.adjacency.of(i) {
-                let k = (e >> 1) as usize;
+            let a = &list.adjacency;
+            for k in a.owned(i).chain(a.incoming(i).iter().map(|&k| k as usize)) {
                 let pair = (list.pairs[k].0 as usize, list.pairs[k].1 as usize);
                 sum.add(model.stiffness(k, pair, balls, &states[k]), balls.radius[i]);
             }

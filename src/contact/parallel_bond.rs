@@ -3,7 +3,7 @@
 //! tension when `sigma = -F_n/A + |M_b| Rbar / I >= sigma_c`, or in shear when
 //! `tau = |F_s|/A + |M_t| Rbar / J >= c + (F_n / A) tan(phi)`.
 
-use super::{BallView, ContactOut, ContactState, PairContacts, PairModel, Stiffness};
+use super::{BallView, ContactOut, ContactState, PairContacts, PairModel, SecondOut, Stiffness};
 use crate::error::{non_negative, positive, Error, Result};
 use crate::rng::Rng;
 use crate::space::{carry_shear, Section, Space, Vector};
@@ -298,7 +298,7 @@ impl<S: Space> Bonds<S> {
     pub(crate) fn retire(&mut self, k: usize) {
         self.intact[k] = false;
         self.contacts.state.cur[k] = BondState::default();
-        self.contacts.out.cur[k] = ContactOut::default();
+        self.contacts.out.cur[k] = SecondOut::default();
         self.contacts.state.sync();
         self.contacts.out.sync();
     }

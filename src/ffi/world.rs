@@ -402,6 +402,17 @@ pub extern "C" fn rd_world_remove_ball(world: *mut rd_world, id: u64) -> rd_stat
     guard(|| Ok(dispatch!(AnyWorld, world_mut(world)?, w => w.remove_ball(id))?))
 }
 
+/// Renumbers the balls along a space-filling curve through their positions, so neighbours in space are
+/// neighbours in memory and a step runs faster; ids, contacts and their history stay. Read rd_world_get_ids
+/// again afterwards: the ball order of every per-ball array changes.
+#[no_mangle]
+pub extern "C" fn rd_world_sort_balls(world: *mut rd_world) -> rd_status {
+    guard(|| {
+        dispatch!(AnyWorld, world_mut(world)?, w => w.sort_balls());
+        Ok(())
+    })
+}
+
 /// Fixes a ball's translation and/or rotation: a fixed degree of freedom keeps the velocity or spin it was
 /// given, which is how a ball's motion is prescribed.
 #[no_mangle]
