@@ -47,6 +47,28 @@ impl<S: Space> BallSpec<S> {
     }
 }
 
+/// Applies the macro `$apply` to the names of every per-ball array of [`Balls`], for the operations that
+/// must move all of them together (removal, renumbering).
+macro_rules! per_ball_arrays {
+    ($apply:ident) => {
+        $apply!(
+            id,
+            position,
+            velocity,
+            spin,
+            force,
+            moment,
+            external_force,
+            external_moment,
+            radius,
+            density,
+            mass,
+            inertia,
+            fixity
+        )
+    };
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct Balls<S: Space> {
     pub id: Vec<u64>,
@@ -135,21 +157,7 @@ impl<S: Space> Balls<S> {
         macro_rules! pick_all {
             ($($f:ident),*) => { $( pick(&mut self.$f, order); )* };
         }
-        pick_all!(
-            id,
-            position,
-            velocity,
-            spin,
-            force,
-            moment,
-            external_force,
-            external_moment,
-            radius,
-            density,
-            mass,
-            inertia,
-            fixity
-        );
+        per_ball_arrays!(pick_all);
         self.index = self.id.iter().enumerate().map(|(i, &id)| (id, i)).collect();
     }
 
@@ -160,21 +168,7 @@ impl<S: Space> Balls<S> {
         macro_rules! swap_out {
             ($($f:ident),*) => { $( self.$f.swap_remove(i); )* };
         }
-        swap_out!(
-            id,
-            position,
-            velocity,
-            spin,
-            force,
-            moment,
-            external_force,
-            external_moment,
-            radius,
-            density,
-            mass,
-            inertia,
-            fixity
-        );
+        per_ball_arrays!(swap_out);
         if i < self.id.len() {
             self.index.insert(self.id[i], i);
         }
