@@ -143,6 +143,8 @@ struct Scratch<S: Space> {
     spin: Vec<S::A>,
     force: Vec<S::V>,
     moment: Vec<S::A>,
+    /// The fixed stiffness plus the joints', when there are joints.
+    stiffness: Vec<BallStiffness>,
 }
 
 impl<S: Space> Scratch<S> {
@@ -1041,10 +1043,12 @@ impl<S: Space> World<S> {
         let critical = match fixed {
             Some(f) if joint_contacts.is_empty() => f.critical,
             Some(f) => {
-                let mut sums = f.sums.clone();
+                // Reused from step to step: a jointed scene allocates nothing here.
+                let sums = &mut self.scratch.stiffness;
+                sums.clone_from(&f.sums);
                 let states = &joint_contacts.state.nxt;
-                add_stiffness(&mut sums, joint_contacts, states, &joint_model, &view);
-                critical_dt(&self.balls, &sums)
+                add_stiffness(sums, joint_contacts, states, &joint_model, &view);
+                critical_dt(&self.balls, sums)
             }
             None => (f64::INFINITY, 0),
         };
