@@ -311,11 +311,70 @@ pub struct Specimen<S: Space> {
     pub shape: SpecimenShape,
 }
 
+/// A packed assembly in its vessel, isotropic stress installed and floaters handled, before any bond: what
+/// genesis makes of the packing inputs alone. Bonding it ([`bond`]) with another bond material gives the same
+/// specimen as a genesis from scratch, so a calibration that varies only strengths packs once.
+#[derive(Clone)]
+pub struct Packing<S: Space> {
+    world: World<S>,
+    /// The material it was packed with; [`bond`] refuses one that would have packed differently.
+    material: Material,
+    options: GenesisOptions,
+    shape: SpecimenShape,
+    report: GenesisReport,
+}
+
+impl<S: Space> Packing<S> {
+    pub fn report(&self) -> &GenesisReport {
+        &self.report
+    }
+}
+
+/// What genesis packs with: frictionless contacts and damping of at least 0.7, so the friction, the bond and
+/// damping above 0.7 come in only at bonding and release.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackingInputs {
+    pub linear: LinearParams,
+    pub density: f64,
+    pub local_damping: f64,
+    pub min_radius: f64,
+    pub max_radius: f64,
+    pub porosity: f64,
+    pub seed: u64,
+}
+
+impl Material {
+    pub fn packing_inputs(&self) -> PackingInputs {
+        PackingInputs {
+            linear: LinearParams {
+                friction: 0.0,
+                ..self.linear
+            },
+            density: self.density,
+            local_damping: self.local_damping.max(0.7),
+            min_radius: self.min_radius,
+            max_radius: self.max_radius,
+            porosity: self.porosity,
+            seed: self.seed,
+        }
+    }
+}
+
+/// Genesis from scratch: [`pack`], then [`bond`].
 pub fn generate<S: Space>(
     material: &Material,
     shape: SpecimenShape,
     options: &GenesisOptions,
 ) -> Result<Specimen<S>> {
+    bond(&pack(material, shape, options)?, material)
+}
+
+/// Genesis up to the bonds: balls placed, grown, settled, brought to the isotropic stress, floaters handled.
+pub fn pack<S: Space>(
+    material: &Material,
+    shape: SpecimenShape,
+    options: &GenesisOptions,
+) -> Result<Packing<S>> {
     let clock = Instant::now();
     material.linear.validate("micro.contact")?;
     material.bond.validate()?;
@@ -376,13 +435,6 @@ pub fn generate<S: Space>(
         .map(|&r| S::ball_volume(r))
         .sum();
     let porosity = 1.0 - solid / vessel.volume(&Vessel::distances(world.walls()));
-
-    world.set_bond_params(material.bond, material.seed ^ 0xB0D5)?;
-    let mean_radius = world.balls().radius.iter().sum::<f64>() / world.balls().len() as f64;
-    let bonds = world.install_bonds(options.gap_tolerance * mean_radius)?;
-    world.reset_contact_forces();
-    release(&mut world, material)?;
-
     let report = GenesisReport {
         balls: world.balls().len(),
         porosity,
@@ -390,14 +442,48 @@ pub fn generate<S: Space>(
         floaters_grown,
         floaters_removed,
         isotropic_stress,
-        bonds,
+        bonds: 0,
         steps: world.steps(),
         wall_s: clock.elapsed().as_secs_f64(),
+    };
+    Ok(Packing {
+        world,
+        material: *material,
+        options: *options,
+        shape,
+        report,
+    })
+}
+
+/// Bonds a packing with `material`'s bonds and releases it from its vessel: the rest of genesis. The packing
+/// stays as it was, for bonding again.
+pub fn bond<S: Space>(packing: &Packing<S>, material: &Material) -> Result<Specimen<S>> {
+    let clock = Instant::now();
+    if packing.material.packing_inputs() != material.packing_inputs() {
+        return Err(Error::invalid(
+            "micro",
+            "the packing was made with another contact stiffness, density, damping, size or seed",
+        ));
+    }
+    material.bond.validate()?;
+    let mut world = packing.world.clone();
+    world.set_threads(packing.options.threads)?;
+    world.set_bond_params(material.bond, material.seed ^ 0xB0D5)?;
+    let mean_radius = world.balls().radius.iter().sum::<f64>() / world.balls().len() as f64;
+    let bonds = world.install_bonds(packing.options.gap_tolerance * mean_radius)?;
+    world.reset_contact_forces();
+    release(&mut world, material)?;
+
+    let report = GenesisReport {
+        bonds,
+        steps: world.steps(),
+        wall_s: packing.report.wall_s + clock.elapsed().as_secs_f64(),
+        ..packing.report
     };
     Ok(Specimen {
         world,
         report,
-        shape,
+        shape: packing.shape,
     })
 }
 

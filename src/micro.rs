@@ -331,7 +331,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
 
 /// The known key nearest to a misspelt one, if it is near enough to be a
 /// plausible typo (case is ignored: "e_c" for "E_c" is the common slip).
-fn closest_key(unknown: &str, known: &[&str]) -> Option<String> {
+pub fn closest_key(unknown: &str, known: &[&str]) -> Option<String> {
     let limit = if unknown.chars().count() <= 3 { 1 } else { 2 };
     known
         .iter()

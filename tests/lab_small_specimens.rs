@@ -2,7 +2,7 @@
 //! leaves no floater, the macro response moves the way bonded-particle theory says with each micro parameter,
 //! the loading is quasi-static, and a seed fixes the result.
 
-use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
+use rockdem::genesis::{bond, generate, pack, GenesisOptions, Material, Specimen, SpecimenShape};
 use rockdem::lab::{brazilian, triaxial, uniaxial, LoadingOptions, UniaxialResult};
 use rockdem::micro::MicroParams;
 use rockdem::{Vector, D2};
@@ -230,4 +230,41 @@ fn brazilian_disc_splits_in_tension_below_the_ucs() {
         b.tensile_strength
     );
     assert!(b.breaks.tension > b.breaks.shear, "breaks {:?}", b.breaks);
+}
+
+#[test]
+fn a_packing_bonded_with_other_strengths_is_the_specimen_genesis_makes_with_them() {
+    // A calibration that varies strengths packs once: that is only honest if bonding the packing gives the
+    // very specimen a genesis from scratch gives.
+    let mut m = table2();
+    m.porosity = 0.18;
+    m.specimen.diameter = Some(0.03);
+    m.specimen.height = 0.06;
+    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+    let options = GenesisOptions::default();
+    let packing = pack::<D2>(&Material::from_micro(&m), shape, &options).unwrap();
+    let mut strong = m.clone();
+    strong.bond_tensile_mean *= 2.0;
+    strong.bond_cohesion_mean *= 1.5;
+    strong.ebar_c *= 0.8;
+    strong.mu = 0.3;
+    let material = Material::from_micro(&strong);
+    let reused = bond(&packing, &material).unwrap();
+    let fresh = generate::<D2>(&material, shape, &options).unwrap();
+    assert_eq!(reused.world.balls().position, fresh.world.balls().position);
+    assert_eq!(reused.world.bond_count(), fresh.world.bond_count());
+    let loading = LoadingOptions::default();
+    let (a, b) = (
+        uniaxial(&reused, &loading, &mut |_| {}).unwrap(),
+        uniaxial(&fresh, &loading, &mut |_| {}).unwrap(),
+    );
+    assert_eq!(a.ucs.to_bits(), b.ucs.to_bits());
+    assert_eq!(a.young_modulus.to_bits(), b.young_modulus.to_bits());
+    // A contact modulus packs differently, and the packing says so instead of bonding wrongly.
+    let mut stiffer = m.clone();
+    stiffer.e_c *= 1.1;
+    let e = bond(&packing, &Material::from_micro(&stiffer))
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("packing"), "{e}");
 }

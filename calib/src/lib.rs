@@ -1,9 +1,10 @@
 //! Calibration of rockdem micro parameters against laboratory macro targets.
 //!
-//! For now the crate measures: [`measure`] builds a specimen from a micro-parameter file and runs a virtual
+//! [`calibrate`] fits micro parameters to macro targets (`calibrate --targets`); [`measure`] builds a specimen from a micro-parameter file and runs a virtual
 //! lab test on it ([`joints`] the closure and direct shear tests of a jointed specimen); [`report`] turns the result into a table, CSV files and plots ([`plot`]); [`progress`]
 //! keeps the user informed during a run that takes minutes.
 
+pub mod calibrate;
 pub mod joints;
 pub mod measure;
 pub mod plot;

@@ -1,5 +1,5 @@
-//! `calibrate`: virtual lab tests on rockdem specimens. `measure` runs one test on the specimen a
-//! micro-parameter file describes; calibration itself is to come as a further subcommand.
+//! `calibrate`: `calibrate --targets FILE --out DIR` fits micro parameters to macro targets; `measure` runs
+//! one virtual lab test on the specimen a micro-parameter file describes.
 //!
 //! Exit codes: 0 success, 2 bad input (command line or micro file), 1 a failure of the run itself.
 
@@ -12,17 +12,40 @@ use rockdem::lab::{ClosureOptions, LoadingOptions, ShearOptions};
 use rockdem_calib::joints::{self, RuleChoice};
 use rockdem_calib::measure::{self, Request, Test, DEFAULT_CONFINING};
 use rockdem_calib::progress::ProgressLine;
-use rockdem_calib::{report, Failure};
+use rockdem_calib::{calibrate, report, Failure};
 
 #[derive(Parser)]
 #[command(
     name = "calibrate",
     version,
-    about = "Virtual lab tests on rockdem specimens"
+    about = "Calibrate rockdem micro parameters against macro targets, or run one virtual lab test",
+    args_conflicts_with_subcommands = true
 )]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    #[command(flatten)]
+    calibrate: CalibrateArgs,
+}
+
+#[derive(Args)]
+struct CalibrateArgs {
+    /// Targets file (TOML): the macro targets, the free micro parameters with bounds, the fixed inputs.
+    #[arg(long)]
+    targets: Option<PathBuf>,
+    /// Output folder: micro.toml, journal.jsonl, report.json, report.html. A folder with a journal from an
+    /// earlier run with the same targets resumes it.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Stop searching once this much run time is recorded (the confirmation and seed spread still run).
+    #[arg(long)]
+    budget_minutes: Option<f64>,
+    /// Worker threads.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Packing and strength seed [default: the targets file's micro.seed].
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 #[derive(Subcommand)]
@@ -85,7 +108,8 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Measure(args) => run_measure(&args),
+        Some(Command::Measure(args)) => run_measure(&args),
+        None => run_calibrate(&cli.calibrate),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -94,6 +118,32 @@ fn main() -> ExitCode {
             ExitCode::from(failure.exit_code())
         }
     }
+}
+
+fn run_calibrate(args: &CalibrateArgs) -> Result<(), Failure> {
+    let (Some(targets), Some(out)) = (&args.targets, &args.out) else {
+        return Err(Failure::Input(
+            "give --targets FILE and --out DIR (or a subcommand: calibrate measure --help)".into(),
+        ));
+    };
+    let threads = match args.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    let options = calibrate::Options {
+        targets: targets.clone(),
+        out: out.clone(),
+        budget_minutes: args.budget_minutes,
+        threads,
+        seed: args.seed,
+    };
+    let mut progress = ProgressLine::stderr();
+    let report = calibrate::calibrate(&options, &mut |line| progress.note(&line))?;
+    progress.note(&format!(
+        "wrote micro.toml, report.json, report.html to {}",
+        out.display()
+    ));
+    write_stdout(&calibrate::output::table(&report))
 }
 
 fn run_measure(args: &MeasureArgs) -> Result<(), Failure> {

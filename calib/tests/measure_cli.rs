@@ -2,19 +2,14 @@
 //! panic; a small 2D specimen runs in well under a second and its JSON, table and files hold what they should.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
 
-const TABLE2: &str = include_str!("../examples/table2.toml");
+mod common;
+use common::{assert_refused, calibrate, read, scratch, stderr};
 
-/// A fresh directory per test, so tests running in parallel do not share files.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("calibrate-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+const TABLE2: &str = include_str!("../examples/table2.toml");
 
 /// Table 2 with the first line starting with `old` replaced by `new` (removed when `new` is empty): the
 /// first, so that `mu` is the ball friction of [micro] and not the joint's.
@@ -47,31 +42,10 @@ fn write_micro(dir: &Path, text: &str) -> PathBuf {
     path
 }
 
-fn calibrate(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_calibrate"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn measure(test: &str, micro: &Path, extra: &[&str]) -> Output {
     let mut args = vec!["measure", test, "--micro", micro.to_str().unwrap()];
     args.extend_from_slice(extra);
     calibrate(&args)
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-/// Exit code 2 and a one-line `calibrate: error:` message that names `field`.
-fn assert_refused(out: &Output, field: &str) {
-    let err = stderr(out);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert!(err.contains("calibrate: error:"), "{err}");
-    assert!(err.contains(field), "{field} not named in: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(out.stdout.is_empty());
 }
 
 #[test]
@@ -133,10 +107,6 @@ fn positive(v: &Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("no number {key} in {v}"));
     assert!(x > 0.0, "{key} = {x}");
     x
-}
-
-fn read(dir: &Path, name: &str) -> String {
-    std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 #[test]

@@ -63,7 +63,7 @@ pub fn triaxial<S: Space>(
     }
     let runs = confining
         .iter()
-        .map(|&s3| run(specimen, non_negative("confining", s3)?, options, progress))
+        .map(|&s3| triaxial_run(specimen, s3, options, progress))
         .collect::<Result<Vec<_>>>()?;
     let peaks: Vec<f64> = runs.iter().map(|r| r.peak).collect();
     let fit = mohr_coulomb_from_peaks(confining, &peaks)?;
@@ -80,12 +80,15 @@ pub fn triaxial<S: Space>(
     })
 }
 
-fn run<S: Space>(
+/// One confining stress of the test, on a copy of the specimen: a host that runs several side by side fits
+/// their peaks with [`crate::fit::mohr_coulomb_from_peaks`].
+pub fn triaxial_run<S: Space>(
     specimen: &Specimen<S>,
     confining: f64,
     options: &LoadingOptions,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<TriaxialRun> {
+    let confining = non_negative("confining", confining)?;
     let mut world = specimen.world.clone();
     let contact = frictionless(&world);
     let area = cross_section(specimen.shape, S::DIM);
