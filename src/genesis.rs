@@ -231,6 +231,9 @@ impl<S: Space> Vessel<S> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
     pub linear: LinearParams,
+    /// The contact modulus genesis packs with (`linear.modulus` unless a micro file says otherwise); the
+    /// specimen gets `linear` at release.
+    pub packing_modulus: f64,
     pub bond: BondParams,
     pub density: f64,
     pub local_damping: f64,
@@ -244,6 +247,7 @@ impl Material {
     pub fn from_micro(m: &MicroParams) -> Self {
         Material {
             linear: LinearParams::new(m.e_c, m.k_r, m.mu),
+            packing_modulus: m.genesis_modulus.unwrap_or(m.e_c),
             bond: BondParams {
                 modulus: m.ebar_c,
                 stiffness_ratio: m.kbar_r,
@@ -344,12 +348,18 @@ pub struct PackingInputs {
 }
 
 impl Material {
+    /// The contact genesis packs with: frictionless, at the packing modulus.
+    fn packing_contact(&self) -> LinearParams {
+        LinearParams {
+            friction: 0.0,
+            modulus: self.packing_modulus,
+            ..self.linear
+        }
+    }
+
     pub fn packing_inputs(&self) -> PackingInputs {
         PackingInputs {
-            linear: LinearParams {
-                friction: 0.0,
-                ..self.linear
-            },
+            linear: self.packing_contact(),
             density: self.density,
             local_damping: self.local_damping.max(0.7),
             min_radius: self.min_radius,
@@ -383,10 +393,8 @@ pub fn pack<S: Space>(
     let radii = draw_radii::<S>(material, &vessel, &mut rng)?;
     let positions = place(&vessel, &radii, &mut rng)?;
 
-    let frictionless = LinearParams {
-        friction: 0.0,
-        ..material.linear
-    };
+    crate::error::positive("micro.genesis_modulus", material.packing_modulus)?;
+    let frictionless = material.packing_contact();
     let settings = Settings::<S> {
         local_damping: material.local_damping.max(0.7),
         linear: frictionless,
@@ -410,7 +418,7 @@ pub fn pack<S: Space>(
         &mut world,
         &vessel,
         options.isotropic_stress,
-        material.linear.modulus,
+        material.packing_modulus,
     )?;
     let (floaters_grown, floaters_removed) = eliminate_floaters(&mut world)?;
     if 2 * floaters_removed > radii.len() {

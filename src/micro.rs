@@ -44,6 +44,7 @@ const MICRO_KEYS: &[&str] = &[
     "local_damping",
     "porosity",
     "seed",
+    "genesis_modulus",
 ];
 const SPECIMEN_KEYS: &[&str] = &["shape", "diameter", "width", "depth", "height"];
 const JOINT_KEYS: &[&str] = &[
@@ -148,6 +149,10 @@ pub struct MicroParams {
     pub porosity: f64,
     /// Seed for packing and strength sampling.
     pub seed: u64,
+    /// The contact modulus genesis packs with (Pa), when not `e_c`: a calibration packs once at its start's
+    /// contact modulus and gives the packing the moduli it tries, and this key lets `calibrate measure` build
+    /// the very specimen the calibration confirmed.
+    pub genesis_modulus: Option<f64>,
     /// The `[joint]` section, when the specimen is jointed.
     pub joint: Option<JointSection>,
     pub specimen: Specimen,
@@ -599,6 +604,7 @@ impl MicroParams {
             )?,
             porosity: micro.or_default("porosity", Dimensionless, DEFAULT_POROSITY)?,
             seed: micro.seed("seed")?,
+            genesis_modulus: micro.optional("genesis_modulus", Pressure)?,
             joint: joint.as_ref().map(parse_joint).transpose()?,
             specimen: parse_specimen(&spec)?,
         };
@@ -639,6 +645,9 @@ impl MicroParams {
         positive("micro.density", self.density, "kg/m^3")?;
         fraction("micro.local_damping", self.local_damping)?;
         fraction("micro.porosity", self.porosity)?;
+        if let Some(e) = self.genesis_modulus {
+            positive("micro.genesis_modulus", e, "Pa")?;
+        }
         if let Some(joint) = &self.joint {
             joint.validate()?;
         }
@@ -687,6 +696,9 @@ impl MicroParams {
         line(&mut out, "density", num(self.density));
         line(&mut out, "local_damping", num(self.local_damping));
         line(&mut out, "porosity", num(self.porosity));
+        if let Some(e) = self.genesis_modulus {
+            line(&mut out, "genesis_modulus", num(e));
+        }
         let seed = match i64::try_from(self.seed) {
             Ok(i) => toml::Value::Integer(i).to_string(),
             Err(_) => toml::Value::String(self.seed.to_string()).to_string(),

@@ -21,6 +21,7 @@ const D_MIN: f64 = 1e-3;
 fn figure6_specimen(width: f64, height: f64, seed: u64) -> Specimen<D2> {
     let material = Material {
         linear: LinearParams::new(1.2e9, 2.5, 0.5),
+        packing_modulus: 1.2e9,
         bond: BondParams {
             modulus: 1.2e9,
             stiffness_ratio: 2.5,

@@ -12,36 +12,44 @@ use serde_json::Value;
 mod common;
 use common::{assert_refused, calibrate, read, scratch, stderr};
 
-/// The truth: micro parameters the calibration does not know, on a small 2D specimen.
-const TRUTH: &str = r#"
-[micro]
-D_min = "2.7 mm"
+/// What the truth and the targets file share: the fixed inputs of [micro] and [joint], the specimen.
+const FIXED_MICRO: &str = r#"D_min = "2.7 mm"
 m_r = 1.66
-E_c = "1.6 GPa"
 k_r = 2.5
-Ebar_c = "1.6 GPa"
-kbar_r = 2.5
 mu = 0.55
-tensile_strength_mean = "3 MPa"
-tensile_strength_std = "0.75 MPa"
-cohesion_mean = "3 MPa"
-cohesion_std = "0.75 MPa"
 friction_angle = "0 deg"
 density = "2650 kg/m^3"
 porosity = 0.36
 seed = 3
-
-[joint]
-kn_min = "4 GPa/m"
-B = "25 1/mm"
+"#;
+const FIXED_JOINT: &str = r#"kn_min = "4 GPa/m"
 ks = "1 GPa/m"
 mu = 0.5
-
-[specimen]
+"#;
+const SPECIMEN: &str = r#"[specimen]
 shape = "cylinder"
 diameter = "25 mm"
 height = "50 mm"
 "#;
+
+/// The truth: micro parameters the calibration does not know, on a small 2D specimen.
+fn truth() -> String {
+    format!(
+        r#"[micro]
+{FIXED_MICRO}E_c = "1.6 GPa"
+Ebar_c = "1.6 GPa"
+kbar_r = 2.5
+tensile_strength_mean = "3 MPa"
+tensile_strength_std = "0.75 MPa"
+cohesion_mean = "3 MPa"
+cohesion_std = "0.75 MPa"
+
+[joint]
+{FIXED_JOINT}B = "25 1/mm"
+
+{SPECIMEN}"#
+    )
+}
 
 /// The same fixed inputs with the targets measured on the truth and the free parameters started away from it.
 fn targets_file(e: f64, ucs: f64, b: f64) -> String {
@@ -61,25 +69,10 @@ cohesion_mean = {{ min = "0.5 MPa", max = "50 MPa", start = "5 MPa" }}
 B = {{ min = "5 1/mm", max = "100 1/mm", start = "15 1/mm" }}
 
 [micro]
-D_min = "2.7 mm"
-m_r = 1.66
-k_r = 2.5
-mu = 0.55
-friction_angle = "0 deg"
-density = "2650 kg/m^3"
-porosity = 0.36
-seed = 3
-
+{FIXED_MICRO}
 [joint]
-kn_min = "4 GPa/m"
-ks = "1 GPa/m"
-mu = 0.5
-
-[specimen]
-shape = "cylinder"
-diameter = "25 mm"
-height = "50 mm"
-
+{FIXED_JOINT}
+{SPECIMEN}
 [tests]
 closure_max_stress = "1 MPa"
 
@@ -89,7 +82,7 @@ dim = 2
 dim = 2
 
 [calibration]
-max_evaluations = 10
+max_evaluations = 6
 spread_seeds = 2
 "#
     )
@@ -97,7 +90,7 @@ spread_seeds = 2
 
 fn measured(dir: &Path, test: &str, extra: &[&str], keys: &[&str]) -> Vec<f64> {
     let micro = dir.join("truth.toml");
-    std::fs::write(&micro, TRUTH).unwrap();
+    std::fs::write(&micro, truth()).unwrap();
     let out = calibrate(
         &vec![
             "measure",
@@ -182,7 +175,27 @@ fn a_synthetic_target_set_is_recovered_and_a_killed_run_resumes_to_the_same_resu
     );
     // The calibrated set is a micro file `calibrate measure` reads, and it measures what the report says.
     let micro = read(&whole, "micro.toml");
-    assert!(micro.contains("E_c"), "{micro}");
+    let out = calibrate(&[
+        "measure",
+        "ucs",
+        "--micro",
+        whole.join("micro.toml").to_str().unwrap(),
+        "--dim",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let measured: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (row, key) in rows.iter().zip(["young_modulus_pa", "ucs_pa"]) {
+        let (reached, again) = (
+            row["reached"].as_f64().unwrap(),
+            measured[key].as_f64().unwrap(),
+        );
+        assert!(
+            (reached - again).abs() <= 1e-12 * reached,
+            "{key}: {reached} vs {again}"
+        );
+    }
     let html = read(&whole, "report.html");
     assert!(
         html.contains("<svg") && html.contains("young_modulus"),

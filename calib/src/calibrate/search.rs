@@ -90,6 +90,7 @@ pub struct Search<'r> {
     pub evaluations: usize,
     progress: &'r mut dyn FnMut(String),
     started_s: f64,
+    clock: std::time::Instant,
 }
 
 /// What the NLopt objective keeps between calls.
@@ -113,13 +114,22 @@ struct Stage<'s> {
     tests: Vec<TestKind>,
     base: MicroParams,
     all: &'s Targets,
+    /// "2/4": where the stage stands among those with targets.
+    position: String,
+    /// The normalised start, whose values are `base`'s.
+    start: Vec<f64>,
 }
 
 impl Stage<'_> {
+    /// The micro set at `u`. A coordinate still at the stage's start keeps the start's value exactly: the
+    /// round trip through normalised coordinates can move it by a rounding, which would make the start's
+    /// recorded tests (the previous stage's confirmation) look like new points and run them again.
     fn micro(&self, u: &[f64]) -> MicroParams {
         let mut m = self.base.clone();
-        for (p, &x) in self.params.iter().zip(u) {
-            p.kind.set(&mut m, p.from_unit(x), &self.all.ties);
+        for ((p, &x), &x0) in self.params.iter().zip(u).zip(&self.start) {
+            if x != x0 {
+                p.kind.set(&mut m, p.from_unit(x), &self.all.ties);
+            }
         }
         m
     }
@@ -184,6 +194,7 @@ impl<'r> Search<'r> {
             evaluations: 0,
             progress,
             started_s,
+            clock: std::time::Instant::now(),
         }
     }
 
@@ -195,12 +206,33 @@ impl<'r> Search<'r> {
     fn evaluate(&mut self, stage: &Stage, points: &[Point]) -> Result<Vec<Outcome>, Failure> {
         let outcomes = self.runner.evaluate(points)?;
         self.evaluations += points.len();
-        let best = stage_best_line(stage, &outcomes);
+        let values = stage_best_line(stage, &outcomes);
+        let best = self
+            .history
+            .iter()
+            .filter(|h| h.stage == stage.kind)
+            .map(|h| h.errors.values().fold(0.0, |m: f64, e| m.max(e.abs())))
+            .fold(f64::INFINITY, f64::min);
+        let best = match best.is_finite() {
+            true => format!("best max error {:.1}%", 100.0 * best),
+            false => "no error yet".into(),
+        };
+        let left = match self.budget_s {
+            Some(b) => format!(
+                ", {:.1} min of the budget left",
+                (b - (self.runner.spent_s() - self.started_s)).max(0.0) / 60.0
+            ),
+            None => String::new(),
+        };
+        let elapsed = self.clock.elapsed().as_secs();
         (self.progress)(format!(
-            "{} · evaluation {} · {} · {:.0} s of run time",
+            "{} (stage {}) · evaluation {} · {values} · {best} · elapsed {}m{:02}s, \
+             {:.0} s of run time recorded{left}",
             stage.kind.name(),
+            stage.position,
             self.evaluations,
-            best,
+            elapsed / 60,
+            elapsed % 60,
             self.runner.spent_s()
         ));
         Ok(outcomes)
@@ -241,6 +273,7 @@ impl<'r> Search<'r> {
         tests.sort();
         tests.dedup();
         let params = all.stage_params(kind);
+        let start = params_at(&params, micro);
         let stage = Stage {
             kind,
             params,
@@ -248,16 +281,14 @@ impl<'r> Search<'r> {
             tests,
             base: micro.clone(),
             all,
+            position: stage_position(all, kind),
+            start,
         };
         let spent0 = self.runner.spent_s();
         let evals0 = self.evaluations;
         let n = stage.params.len();
         let true_goals: Vec<f64> = stage.targets.iter().map(|t| t.value).collect();
-        let mut u: Vec<f64> = stage
-            .params
-            .iter()
-            .map(|p| p.to_unit(p.kind.get(micro)))
-            .collect();
+        let mut u = stage.start.clone();
         let same_tier = all.explore == all.confirm;
         let mut rounds = vec![];
         let mut bias = vec![1.0; stage.targets.len()];
@@ -570,6 +601,23 @@ fn tier_bias(stage: &Stage, explore: &Outcome, confirm: &Outcome) -> Vec<f64> {
             },
         )
         .collect()
+}
+
+/// Normalised coordinates of a micro set's values of `params`.
+fn params_at(params: &[&FreeParam], micro: &MicroParams) -> Vec<f64> {
+    params
+        .iter()
+        .map(|p| p.to_unit(p.kind.get(micro)))
+        .collect()
+}
+
+fn stage_position(all: &Targets, kind: StageKind) -> String {
+    let with: Vec<StageKind> = super::targets::STAGES
+        .into_iter()
+        .filter(|s| !all.stage_targets(*s).is_empty())
+        .collect();
+    let at = with.iter().position(|s| *s == kind).map_or(0, |k| k + 1);
+    format!("{at}/{}", with.len())
 }
 
 fn stage_best_line(stage: &Stage, outcomes: &[Outcome]) -> String {

@@ -618,14 +618,12 @@ pub fn parse(text: &str) -> Result<Targets, Failure> {
     let base = base_micro(&root, &free, &targets, &ties)?;
     let joint_specimen = parse_joint_specimen(&root)?;
     let needs = |t: TestKind| targets.iter().any(|x| x.kind.test() == t);
-    if needs(TestKind::Closure) || needs(TestKind::Shear) {
-        if base.joint.is_none() {
-            return Err(input(
-                "joint: the joint targets need a [joint] section (its fixed keys, e.g. mu and ks, or \
-                 their [free.joint] bounds)"
-                    .into(),
-            ));
-        }
+    if (needs(TestKind::Closure) || needs(TestKind::Shear)) && base.joint.is_none() {
+        return Err(input(
+            "joint: the joint targets need a [joint] section (its fixed keys, e.g. mu and ks, or \
+             their [free.joint] bounds)"
+                .into(),
+        ));
     }
     if needs(TestKind::Shear) && joint_specimen.is_none() {
         return Err(input(
@@ -930,6 +928,12 @@ fn base_micro(
     let mut base = MicroParams::from_toml_str(&text).map_err(|e| input(e.to_string()))?;
     for p in free {
         p.kind.set(&mut base, scaling_start(p, targets), ties);
+    }
+    // One packing for every contact modulus the search tries: made at the start's, given each one tried.
+    // Genesis at each modulus would make a new packing each time, and the response to E_c would carry the
+    // scatter of packings (some 10% on a 2D specimen) instead of following E_c smoothly.
+    if base.genesis_modulus.is_none() && free.iter().any(|p| p.kind == ParamKind::ContactModulus) {
+        base.genesis_modulus = Some(base.e_c);
     }
     base.validate().map_err(|e| input(e.to_string()))?;
     Ok(base)
