@@ -187,7 +187,7 @@ pub fn calibrate(options: &Options, note: &mut dyn FnMut(String)) -> Result<Repo
         .map(|t| {
             let reached = confirm.values.get(&t.kind).copied();
             let error = reached.map(|v| (v - t.value) / t.value);
-            let stage = stages.iter().rev().find(|s| s.stage == t.kind.stage());
+            let fitted = stages.iter().filter(|s| s.stage == t.kind.stage());
             let (seed_mean, seed_std) = mean_std(spread.get(&t.kind).map_or(&[][..], |v| v));
             Row {
                 target: t.kind,
@@ -196,18 +196,8 @@ pub fn calibrate(options: &Options, note: &mut dyn FnMut(String)) -> Result<Repo
                 error,
                 tolerance: t.tolerance,
                 within: error.is_some_and(|e| e.abs() <= t.tolerance),
-                evaluations: stages
-                    .iter()
-                    .filter(|s| s.stage == t.kind.stage())
-                    .map(|s| s.evaluations)
-                    .sum(),
-                stage_s: stage.map_or(0.0, |_| {
-                    stages
-                        .iter()
-                        .filter(|s| s.stage == t.kind.stage())
-                        .map(|s| s.spent_s)
-                        .sum()
-                }),
+                evaluations: fitted.clone().map(|s| s.evaluations).sum(),
+                stage_s: fitted.map(|s| s.spent_s).sum(),
                 seed_mean,
                 seed_std,
             }

@@ -356,7 +356,6 @@ impl<'r> Search<'r> {
                     nlopt: status,
                 });
                 curves = confirm.curves.clone();
-                sensitivity = Some(sens);
                 if reached || same_tier || self.over_budget() || round + 1 == MAX_ROUNDS {
                     break;
                 }
@@ -364,11 +363,10 @@ impl<'r> Search<'r> {
             }
             // The sensitivity where the stage ended, for the identifiability report.
             let goals: Vec<f64> = true_goals.iter().zip(&bias).map(|(t, b)| t / b).collect();
-            sensitivity =
-                Some(self.sensitivity(&stage, &u, &goals, "final sensitivity")?).or(sensitivity);
+            sensitivity = Some(self.sensitivity(&stage, &u, &goals, "final sensitivity")?);
         }
         *micro = stage.micro(&u);
-        let constrained: Vec<String> = match &sensitivity {
+        let undetermined: Vec<String> = match &sensitivity {
             Some(s) => s
                 .params
                 .iter()
@@ -390,7 +388,7 @@ impl<'r> Search<'r> {
             evaluations: self.evaluations - evals0,
             spent_s: self.runner.spent_s() - spent0,
             reached,
-            unconstrained: constrained,
+            unconstrained: undetermined,
             curves,
         }))
     }

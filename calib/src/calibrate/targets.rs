@@ -12,7 +12,6 @@
 //! [specimen]
 //! ```
 
-use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
 
 use rockdem::micro::{closest_key, MicroParams, Shape, Specimen};
@@ -875,7 +874,7 @@ fn base_micro(
     };
     let mut micro = section(&mut micro_root, "micro")?;
     let joint_given =
-        micro_root.contains_key("joint") || free.iter().any(|p| p.section() == "joint");
+        micro_root.contains_key("joint") || free.iter().any(|p| p.kind.section() == "joint");
     let mut joint = section(&mut micro_root, "joint")?;
     // Provisional values so the gate can parse; the real ones are set in code below, exactly.
     let placeholder = |p: &FreeParam| -> toml::Value {
@@ -937,12 +936,6 @@ fn base_micro(
     }
     base.validate().map_err(|e| input(e.to_string()))?;
     Ok(base)
-}
-
-impl FreeParam {
-    fn section(&self) -> &'static str {
-        self.kind.section()
-    }
 }
 
 fn parse_joint_specimen(root: &toml::Table) -> Result<Option<Specimen>, Failure> {
@@ -1060,12 +1053,4 @@ fn parse_tiers(root: &toml::Table) -> Result<(Tier, Tier), Failure> {
         Ok(tier)
     };
     Ok((tier("explore", 2)?, tier("confirm", 3)?))
-}
-
-/// A compact record of what the user asked, for the report.
-pub fn describe_targets(t: &Targets) -> BTreeMap<&'static str, String> {
-    t.targets
-        .iter()
-        .map(|x| (x.kind.key(), x.kind.shown(x.value)))
-        .collect()
 }
