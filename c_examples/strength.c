@@ -1,7 +1,7 @@
 /* Strength tests through the C API on a 2D specimen from a micro-parameter file: the biaxial test at two
  * confining stresses with its Mohr-Coulomb fit, the Brazilian test on the disc, and a host-made compression
  * of a copy of the specimen's world between two platens of its own, reading platen forces, bonds and the
- * bond-break log. Usage: strength MICRO.toml */
+ * bond-break log. Usage: strength MICRO.toml [STRAIN_RATE] (a faster loading for a run under valgrind). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -24,6 +24,19 @@ static void count_point(const rd_progress *progress, void *user) {
     ++*(unsigned long *)user;
 }
 
+/* The platens' strain rate [1/s]; 0 keeps the kernel's default. */
+static double strain_rate = 0.0;
+
+static int loading_options(rd_loading_options *loading) {
+    if (failed(rd_loading_options_default(loading), "rd_loading_options_default")) {
+        return 1;
+    }
+    if (strain_rate > 0.0) {
+        loading->strain_rate = strain_rate;
+    }
+    return 0;
+}
+
 static int biaxial(const rd_specimen *specimen) {
     const double confining[2] = {0.5e6, 2e6};
     double peaks[2];
@@ -31,7 +44,7 @@ static int biaxial(const rd_specimen *specimen) {
     rd_loading_options loading;
     rd_triaxial_result result;
     result.struct_size = sizeof result;
-    if (failed(rd_loading_options_default(&loading), "rd_loading_options_default")) {
+    if (loading_options(&loading)) {
         return 1;
     }
     loading.progress = count_point;
@@ -52,7 +65,7 @@ static int brazilian(const rd_micro *micro) {
     int status = 1;
     result.struct_size = sizeof result;
     if (!failed(rd_specimen_generate_disc(micro, 2, 1, &disc), "rd_specimen_generate_disc") &&
-        !failed(rd_loading_options_default(&loading), "rd_loading_options_default") &&
+        !loading_options(&loading) &&
         !failed(rd_test_brazilian(disc, &loading, &result), "rd_test_brazilian")) {
         printf("tensile_strength %.17g\n", result.tensile_strength);
         status = 0;
@@ -147,8 +160,11 @@ int main(int argc, char **argv) {
     rd_specimen *specimen = NULL;
     int status = 1;
     if (argc < 2) {
-        fprintf(stderr, "usage: %s MICRO.toml\n", argv[0]);
+        fprintf(stderr, "usage: %s MICRO.toml [STRAIN_RATE]\n", argv[0]);
         return 2;
+    }
+    if (argc > 2) {
+        strain_rate = strtod(argv[2], NULL);
     }
     if (!failed(rd_micro_load(argv[1], &micro), "rd_micro_load") &&
         !failed(rd_specimen_generate(micro, 2, 1, &specimen), "rd_specimen_generate")) {

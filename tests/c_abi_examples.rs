@@ -225,11 +225,13 @@ fn hello_restitution_matches_the_closed_form() {
     run_under_valgrind(&exe, &[]);
 }
 
+/// Width of the specimen the strength example runs on under valgrind and as C++, and the strain rate it loads
+/// at there: ten times the default, since those runs check memory and the language, not the physics.
+const STRENGTH_TINY_MM: u32 = 20;
+const STRENGTH_TINY_RATE: &str = "2";
+
 /// A 2D micro file: the parameters of `calib/examples/table2.toml` on a rectangle `width` x 2 `width`, at a
 /// porosity this packing protocol reaches in 2D.
-/// Width of the specimen the strength example runs on under valgrind and as C++.
-const STRENGTH_TINY_MM: u32 = 20;
-
 fn micro_2d(width_mm: u32) -> PathBuf {
     let table2 = std::fs::read_to_string(root().join("calib/examples/table2.toml")).unwrap();
     let micro = &table2[..table2
@@ -317,7 +319,13 @@ fn strength_tests_equal_the_rust_lab_tests() {
 
     // The smallest specimen whose Brazilian disc is more than a handful of balls (15 mm gives 13 balls and one
     // bond, which may or may not lie on the load path): the strength tests must find a strength to report.
-    run_under_valgrind(&exe, &[micro_2d(STRENGTH_TINY_MM).to_str().unwrap()]);
+    run_under_valgrind(
+        &exe,
+        &[
+            micro_2d(STRENGTH_TINY_MM).to_str().unwrap(),
+            STRENGTH_TINY_RATE,
+        ],
+    );
 }
 
 /// Figure 6 on a 30 x 15 mm specimen sheared 1.5 mm: the program checks that JSC slides at mu sigma_n and
@@ -403,7 +411,10 @@ fn c_examples_compile_and_run_as_cpp17() {
         ("errors.c", vec![]),
         ("joint.c", vec![]),
         ("ucs.c", vec![tiny.to_str().unwrap(), "2", "1"]),
-        ("strength.c", vec![tiny_strength.to_str().unwrap()]),
+        (
+            "strength.c",
+            vec![tiny_strength.to_str().unwrap(), STRENGTH_TINY_RATE],
+        ),
         ("shear.c", vec![tiny_figure6.to_str().unwrap(), "1e-4", "1"]),
     ] {
         let exe = build(source, Lang::Cxx17, Link::Static);

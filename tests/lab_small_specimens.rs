@@ -5,7 +5,7 @@
 use rockdem::genesis::{bond, generate, pack, GenesisOptions, Material, Specimen, SpecimenShape};
 use rockdem::lab::{brazilian, triaxial, uniaxial, LoadingOptions, UniaxialResult};
 use rockdem::micro::MicroParams;
-use rockdem::{Vector, D2};
+use rockdem::{Vec2, Vector, D2};
 
 fn table2() -> MicroParams {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
@@ -267,4 +267,44 @@ fn a_packing_bonded_with_other_strengths_is_the_specimen_genesis_makes_with_them
         .err()
         .unwrap();
     assert!(e.to_string().contains("packing"), "{e}");
+}
+
+/// A ball on the side of the specimen, knocked outwards, breaks its bonds in the first steps of the test, while
+/// the platens are still speeding up (a weak bond left near its strength by the release does the same). That is
+/// not failure: the test goes on to the specimen's peak (it used to stop at its tenth step with a UCS of
+/// nothing).
+#[test]
+fn a_bond_broken_while_the_platens_speed_up_is_not_failure() {
+    let intact = specimen(&table2(), 0.03);
+    let mut knocked = Specimen {
+        world: intact.world.clone(),
+        report: intact.report,
+        shape: intact.shape,
+    };
+    let b = knocked.world.balls();
+    let side = (0..b.len())
+        .max_by(|&i, &j| b.position[i].get(0).total_cmp(&b.position[j].get(0)))
+        .unwrap();
+    let id = b.id[side];
+    knocked
+        .world
+        .set_velocity(id, Vec2([5.0, 0.0]))
+        .unwrap();
+    let mut early = knocked.world.clone();
+    early.cycle(100).unwrap();
+    assert!(
+        !early.breaks().is_empty(),
+        "the knocked ball broke no bond in 100 steps: this test checks nothing"
+    );
+    let loading = LoadingOptions::default();
+    let r = uniaxial(&knocked, &loading, &mut |_| {}).unwrap();
+    let reference = uniaxial(&intact, &loading, &mut |_| {}).unwrap();
+    // One surface ball fewer: the same rock within the scatter of a small specimen.
+    assert!(
+        (r.ucs / reference.ucs - 1.0).abs() < 0.15,
+        "UCS {} against {} unknocked",
+        r.ucs,
+        reference.ucs
+    );
+    assert!(r.peak_strain > 0.5 * reference.peak_strain);
 }

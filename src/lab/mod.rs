@@ -237,7 +237,8 @@ impl LateralGauge {
 /// wave takes to cross the specimen, so the test does not start with a blow that rings through it. The test
 /// stops once the specimen has failed: bonds have broken and the force has fallen to `stop_fraction` of its
 /// peak, or has stayed below the peak for as much strain again as the peak took (a ductile specimen that
-/// only yields); or at the strain limit. A dip without any bond broken (seating) is not failure.
+/// only yields); or at the strain limit. A dip without any bond broken (seating) is not failure, nor is
+/// anything before the platens reach full speed.
 /// `between` runs after every recorded point (servo upkeep in the triaxial test, a closure test's readings) and
 /// stops the test early by returning true; `stress_of` turns a force into the stress reported as progress.
 pub(crate) fn compress<S: Space>(
@@ -291,10 +292,13 @@ pub(crate) fn compress<S: Space>(
             stress: force / stress_of,
             peak: peak.force / stress_of,
         });
+        // While the platens speed up the specimen is still seating, and a bond it breaks is one left near its
+        // strength by the release: not failure.
+        let loading = elapsed >= ramp;
         let broken = world.breaks().len() > breaks0;
         let fallen = force < options.stop_fraction * peak.force;
         let yielded = strain > 2.0 * peak.axial_strain;
-        if enough || (broken && (fallen || yielded)) || strain > options.max_strain {
+        if enough || (loading && broken && (fallen || yielded)) || strain > options.max_strain {
             return Ok(curve);
         }
     }
