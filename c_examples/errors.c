@@ -1,7 +1,9 @@
 /* Every kind of bad call gets the right status and a message that names what is wrong, changes nothing, and
  * crashes nothing. Exits 0 when every check holds. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "rockdem.h"
@@ -113,6 +115,15 @@ static void settings(rd_world *world) {
     linear.struct_size = 8;
     expect(rd_world_set_linear(world, &linear), RD_INVALID_ARGUMENT, "struct_size",
            "rd_world_set_linear(unknown struct_size)");
+    {
+        /* A struct from an older, smaller header: only its size is read before it is refused. */
+        uint32_t *older = (uint32_t *)malloc(2 * sizeof *older);
+        older[0] = 2 * sizeof *older;
+        older[1] = 0;
+        expect(rd_world_set_linear(world, (const rd_linear_params *)older), RD_INVALID_ARGUMENT, "struct_size",
+               "rd_world_set_linear(an 8-byte struct)");
+        free(older);
+    }
     expect(rd_linear_params_default(&linear), RD_OK, NULL, "rd_linear_params_default");
     linear.modulus = -1.0;
     expect(rd_world_set_linear(world, &linear), RD_INVALID_ARGUMENT, "modulus",
@@ -247,6 +258,8 @@ static void lists_and_cycle(rd_world *world) {
                 "the contact pushes ball 1 away along +x");
     expect(rd_world_get_breaks(world, 0, NULL, 0, &count), RD_OK, NULL, "rd_world_get_breaks(empty log)");
     expect_true(count == 0, "no breaks");
+    expect(rd_world_get_breaks(world, 1, NULL, 0, &count), RD_INVALID_ARGUMENT, "first",
+           "rd_world_get_breaks(first beyond the log)");
 
     expect(rd_world_steps(world, &steps_before), RD_OK, NULL, "rd_world_steps");
     expect(rd_world_set_fixed_timestep(world, 1.0), RD_OK, NULL, "rd_world_set_fixed_timestep(1 s)");

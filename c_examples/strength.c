@@ -1,4 +1,4 @@
-/* Strength tests through the C API on a 2D specimen from a micro-parameter file: the biaxial test at two
+/* Strength tests through the C API on a 2D specimen from a micro-parameter file: the biaxial test at three
  * confining stresses with its Mohr-Coulomb fit, the Brazilian test on the disc, and a host-made compression
  * of a copy of the specimen's world between two platens of its own, reading platen forces, bonds and the
  * bond-break log. Usage: strength MICRO.toml [STRAIN_RATE] (a faster loading for a run under valgrind). */
@@ -38,8 +38,8 @@ static int loading_options(rd_loading_options *loading) {
 }
 
 static int biaxial(const rd_specimen *specimen) {
-    const double confining[2] = {0.5e6, 2e6};
-    double peaks[2];
+    const double confining[3] = {0.5e6, 1e6, 2e6};
+    double peaks[3];
     unsigned long points = 0;
     rd_loading_options loading;
     rd_triaxial_result result;
@@ -49,10 +49,10 @@ static int biaxial(const rd_specimen *specimen) {
     }
     loading.progress = count_point;
     loading.progress_user = &points;
-    if (failed(rd_test_triaxial(specimen, confining, 2, &loading, peaks, &result), "rd_test_triaxial")) {
+    if (failed(rd_test_triaxial(specimen, confining, 3, &loading, peaks, &result), "rd_test_triaxial")) {
         return 1;
     }
-    printf("peak_0 %.17g\npeak_1 %.17g\n", peaks[0], peaks[1]);
+    printf("peak_0 %.17g\npeak_1 %.17g\npeak_2 %.17g\n", peaks[0], peaks[1], peaks[2]);
     printf("friction_angle_rad %.17g\ncohesion %.17g\n", result.friction_angle_rad, result.cohesion);
     printf("progress_points %lu\n", points);
     return 0;

@@ -1023,7 +1023,7 @@ rd_status rd_test_uniaxial(const rd_specimen *specimen,
                            rd_uniaxial_result *out);
 
 /**
- * Runs one test per confining stress (`n` >= 2 of them, `confining` [Pa]); `peaks_out` receives the `n`
+ * Runs one test per confining stress (`n` >= 3 of them, distinct, `confining` [Pa]); `peaks_out` receives the `n`
  * peak axial stresses sigma_1 [Pa].
  */
 rd_status rd_test_triaxial(const rd_specimen *specimen,
@@ -1274,7 +1274,7 @@ rd_status rd_world_install_bonds(rd_world *world,
                                  size_t *installed);
 
 /**
- * Bonds two given balls.
+ * Bonds two given balls, which must touch or stand apart by at most half the smaller radius.
  */
 rd_status rd_world_add_bond(rd_world *world, uint64_t ball_a, uint64_t ball_b);
 
@@ -1341,7 +1341,9 @@ rd_status rd_world_break_count(const rd_world *world, size_t *out);
 
 /**
  * Copies the break log from entry `first` on, oldest first, so a host can read just the breaks since its
- * last call (`count` = entries from `first`; see the preamble for `capacity`).
+ * last call (`count` = entries from `first`; see the preamble for `capacity`). `first` may equal the log's
+ * length (no new break); beyond it is RD_INVALID_ARGUMENT, since no call of rd_world_break_count can have
+ * given it.
  */
 rd_status rd_world_get_breaks(const rd_world *world,
                               size_t first,

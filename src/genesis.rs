@@ -308,6 +308,23 @@ impl Default for GenesisOptions {
     }
 }
 
+impl GenesisOptions {
+    pub fn validate(&self) -> Result<()> {
+        crate::error::positive("genesis.isotropic_stress", self.isotropic_stress)?;
+        let tolerance = crate::error::non_negative("genesis.gap_tolerance", self.gap_tolerance)?;
+        if tolerance > crate::world::MAX_BOND_GAP {
+            return Err(Error::invalid(
+                "genesis.gap_tolerance",
+                format!(
+                    "{tolerance} of the mean radius is wider than a bond may span ({})",
+                    crate::world::MAX_BOND_GAP
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A bonded specimen, released from its vessel, with what genesis measured on the way.
 pub struct Specimen<S: Space> {
     pub world: World<S>,
@@ -386,6 +403,7 @@ pub fn pack<S: Space>(
     options: &GenesisOptions,
 ) -> Result<Packing<S>> {
     let clock = Instant::now();
+    options.validate()?;
     material.linear.validate("micro.contact")?;
     material.bond.validate()?;
     let vessel = Vessel::<S>::new(shape)?;

@@ -3,10 +3,15 @@
 
 use rayon::prelude::*;
 
+use crate::error::{Error, Result};
 use crate::space::{Space, Vector};
 
 /// Cells per ball at most; beyond it the cells grow, so a few far-flung balls cannot blow up the memory.
 const MAX_CELLS_PER_BALL: f64 = 4.0;
+
+/// A scene wider than this many neighbour cells is refused: its cell indices would overflow, and positions so
+/// far apart (relative to the ball size) are past the precision a contact needs anyway.
+const MAX_SPAN_IN_CELLS: f64 = 1e15;
 
 struct Grid {
     origin: [f64; 3],
@@ -28,7 +33,7 @@ impl Grid {
         c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
     }
 
-    fn build(points: &[[f64; 3]], min_cell: f64) -> Grid {
+    fn build(points: &[[f64; 3]], min_cell: f64) -> Result<Grid> {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for p in points {
@@ -38,6 +43,18 @@ impl Grid {
             }
         }
         let extent: [f64; 3] = std::array::from_fn(|k| (hi[k] - lo[k]).max(0.0));
+        let span = extent.iter().copied().fold(0.0, f64::max);
+        // Written so a NaN or infinite span (coordinates whose difference overflows) is refused too.
+        let within = span / min_cell <= MAX_SPAN_IN_CELLS;
+        if !within {
+            return Err(Error::invalid(
+                "ball.position",
+                format!(
+                    "the balls span {span:e} m, more than {MAX_SPAN_IN_CELLS:e} neighbour cells of {min_cell:e} m: \
+                     double precision cannot resolve a contact that far from the origin"
+                ),
+            ));
+        }
         let mut cell = min_cell;
         let count =
             |cell: f64| -> [usize; 3] { std::array::from_fn(|k| (extent[k] / cell) as usize + 1) };
@@ -67,7 +84,7 @@ impl Grid {
             grid.order[fill[c] as usize] = i as u32;
             fill[c] += 1;
         }
-        grid
+        Ok(grid)
     }
 }
 
@@ -77,15 +94,19 @@ fn padded<S: Space>(x: S::V) -> [f64; 3] {
 
 /// All pairs `(i, j)`, `i < j`, with `|x_j - x_i| - r_i - r_j < skin`, sorted by `i` then `j`. The order does not
 /// depend on the thread count.
-pub fn near_pairs<S: Space>(position: &[S::V], radius: &[f64], skin: f64) -> Vec<(u32, u32)> {
+pub fn near_pairs<S: Space>(
+    position: &[S::V],
+    radius: &[f64],
+    skin: f64,
+) -> Result<Vec<(u32, u32)>> {
     if position.len() < 2 {
-        return vec![];
+        return Ok(vec![]);
     }
     let points: Vec<[f64; 3]> = position.iter().map(|&x| padded::<S>(x)).collect();
     let max_r = radius.iter().copied().fold(0.0, f64::max);
-    let grid = Grid::build(&points, 2.0 * max_r + skin);
+    let grid = Grid::build(&points, 2.0 * max_r + skin)?;
     let reach: [usize; 3] = std::array::from_fn(|k| usize::from(k < S::DIM));
-    (0..position.len())
+    let pairs = (0..position.len())
         .into_par_iter()
         .with_min_len(256)
         .flat_map_iter(|i| {
@@ -115,7 +136,8 @@ pub fn near_pairs<S: Space>(position: &[S::V], radius: &[f64], skin: f64) -> Vec
             found.sort_unstable();
             found
         })
-        .collect()
+        .collect();
+    Ok(pairs)
 }
 
 /// Bits per axis of the Morton key: 3 x 21 fit in 64.
@@ -186,6 +208,6 @@ mod tests {
             }
         }
         assert!(!brute.is_empty());
-        assert_eq!(near_pairs::<D3>(&x, &r, skin), brute);
+        assert_eq!(near_pairs::<D3>(&x, &r, skin).unwrap(), brute);
     }
 }

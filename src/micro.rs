@@ -636,9 +636,10 @@ impl MicroParams {
         positive("micro.Ebar_c", self.ebar_c, "Pa")?;
         positive("micro.kbar_r", self.kbar_r, "")?;
         non_negative("micro.mu", self.mu, "")?;
-        non_negative("micro.tensile_strength_mean", self.bond_tensile_mean, "Pa")?;
+        // A bond of no strength is no bond: genesis refuses it, so the file is refused here, as input.
+        positive("micro.tensile_strength_mean", self.bond_tensile_mean, "Pa")?;
         non_negative("micro.tensile_strength_std", self.bond_tensile_std, "Pa")?;
-        non_negative("micro.cohesion_mean", self.bond_cohesion_mean, "Pa")?;
+        positive("micro.cohesion_mean", self.bond_cohesion_mean, "Pa")?;
         non_negative("micro.cohesion_std", self.bond_cohesion_std, "Pa")?;
         acute("micro.friction_angle", self.bond_friction_angle)?;
         positive("micro.lambda", self.lambda, "")?;
@@ -1339,6 +1340,16 @@ mod tests {
             ("Ebar_c", "Ebar_c = \"-1 GPa\"", "micro.Ebar_c"),
             ("k_r", "k_r = 0", "micro.k_r"),
             ("mu", "mu = -0.1", "micro.mu"),
+            (
+                "tensile_strength_mean",
+                "tensile_strength_mean = \"0 MPa\"",
+                "micro.tensile_strength_mean",
+            ),
+            (
+                "cohesion_mean",
+                "cohesion_mean = \"0 MPa\"",
+                "micro.cohesion_mean",
+            ),
             (
                 "tensile_strength_std",
                 "tensile_strength_std = \"-1 MPa\"",

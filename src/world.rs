@@ -66,7 +66,15 @@ impl<S: Space> Settings<S> {
         if alpha >= 1.0 {
             return Err(Error::invalid("settings.local_damping", "must be below 1"));
         }
-        positive("settings.safety", self.safety)?;
+        if positive("settings.safety", self.safety)? > 1.0 {
+            return Err(Error::invalid(
+                "settings.safety",
+                format!(
+                    "{} would step past the critical timestep; it must be at most 1",
+                    self.safety
+                ),
+            ));
+        }
         if let Some(dt) = self.fixed_dt {
             positive("settings.fixed_dt", dt)?;
         }
@@ -225,6 +233,10 @@ impl<S: Space> Clone for World<S> {
         w
     }
 }
+
+/// The widest gap a bond added by hand may span, as a fraction of the smaller radius: a parallel bond is a
+/// cement between balls that touch; across a wider gap it would be a strut the model does not describe.
+pub const MAX_BOND_GAP: f64 = 0.5;
 
 impl<S: Space> World<S> {
     pub fn new(settings: Settings<S>) -> Result<Self> {
@@ -461,7 +473,7 @@ impl<S: Space> World<S> {
     /// many bonds were installed.
     pub fn install_bonds(&mut self, gap_tolerance: f64) -> Result<usize> {
         non_negative("gap_tolerance", gap_tolerance)?;
-        let candidates = near_pairs::<S>(&self.balls.position, &self.balls.radius, gap_tolerance);
+        let candidates = near_pairs::<S>(&self.balls.position, &self.balls.radius, gap_tolerance)?;
         let existing: HashSet<(u32, u32)> = self.bonds.contacts.pairs.iter().copied().collect();
         let x = &self.balls.position;
         // A pair across a joint is the joint's: a bonded joint glues it, a parallel bond may not.
@@ -482,7 +494,8 @@ impl<S: Space> World<S> {
         self.add_bonds(&[(a, b)])
     }
 
-    /// Bonds each listed pair of balls (by id); nothing is installed unless every pair is valid.
+    /// Bonds each listed pair of balls (by id); nothing is installed unless every pair is valid. A pair may
+    /// overlap or stand apart by up to `MAX_BOND_GAP` of the smaller radius.
     pub fn add_bonds(&mut self, pairs: &[(u64, u64)]) -> Result<()> {
         let mut existing: HashSet<(u32, u32)> = self.bonds.contacts.pairs.iter().copied().collect();
         let mut new = Vec::with_capacity(pairs.len());
@@ -495,6 +508,18 @@ impl<S: Space> World<S> {
                 return Err(Error::invalid(
                     "bond.balls",
                     "a ball cannot be bonded to itself",
+                ));
+            }
+            let (x, r) = (&self.balls.position, &self.balls.radius);
+            let gap = (x[j as usize] - x[i as usize]).norm() - r[i as usize] - r[j as usize];
+            let limit = MAX_BOND_GAP * r[i as usize].min(r[j as usize]);
+            if gap > limit {
+                return Err(Error::invalid(
+                    "bond.balls",
+                    format!(
+                        "balls {a} and {b} are {gap:e} m apart, more than {MAX_BOND_GAP} of the smaller radius \
+                         ({limit:e} m): a bond joins balls that touch or nearly touch"
+                    ),
                 ));
             }
             let pair = (i.min(j), i.max(j));
@@ -931,7 +956,13 @@ impl<S: Space> World<S> {
             || self.reference.len() != n
             || 2.0 * displacement > self.skin
             || displacement + wall_moved > self.skin;
-        let mut lists = rebuild.then(|| self.build_lists());
+        let mut lists = match rebuild.then(|| self.build_lists()).transpose() {
+            Ok(lists) => lists,
+            Err(e) => {
+                self.walls = walls_before;
+                return Err(e);
+            }
+        };
         self.times.detection += clock.elapsed();
 
         // 5. Force-displacement, every model over its list, then the per-ball sums.
@@ -1159,11 +1190,11 @@ impl<S: Space> World<S> {
             .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)))
     }
 
-    fn build_lists(&self) -> Lists<S> {
+    fn build_lists(&self) -> Result<Lists<S>> {
         let x = &self.scratch.position;
         let r = &self.balls.radius;
         let n = x.len();
-        let pairs = near_pairs::<S>(x, r, self.skin);
+        let pairs = near_pairs::<S>(x, r, self.skin)?;
         let (linear_pairs, joint_pairs) = self.split_by_model(pairs);
         let linear = self
             .linear
@@ -1181,12 +1212,12 @@ impl<S: Space> World<S> {
             }
         }
         let walls = self.wall_contacts.rebuilt(n, wall_pairs);
-        Lists {
+        Ok(Lists {
             linear,
             joints,
             walls,
             reference: x.clone(),
-        }
+        })
     }
 
     /// Stage 4's model assignment: a listed pair keeps its model; only a new pair goes through the joint rule

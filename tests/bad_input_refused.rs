@@ -252,6 +252,16 @@ fn settings_refused<S: Space>() {
         }),
         "settings.fixed_dt",
     );
+    for safety in [0.0, 1.5, f64::INFINITY] {
+        assert_field(
+            &format!("safety factor {safety}"),
+            world::<S>(Settings {
+                safety,
+                ..Default::default()
+            }),
+            "settings.safety",
+        );
+    }
     assert_field(
         "NaN gravity",
         world::<S>(Settings {
@@ -272,6 +282,42 @@ fn settings_refused<S: Space>() {
         "settings.local_damping",
     );
     assert_eq!(w.settings().local_damping, 0.0);
+}
+
+/// A bond joins two balls that touch or nearly touch; one across a gap wider than half the smaller radius is
+/// refused, and so is every bond of the call.
+fn distant_bond_refused<S: Space>() {
+    let mut w = World::<S>::new(Settings::default()).unwrap();
+    let strength = rockdem::Strength::exact(1e6);
+    let params = rockdem::BondParams {
+        modulus: 1e8,
+        stiffness_ratio: 1.0,
+        radius_multiplier: 1.0,
+        tensile: strength,
+        cohesion: strength,
+        friction_angle: 0.0,
+    };
+    w.set_bond_params(params, 1).unwrap();
+    let mut ball = |x: f64, r: f64| {
+        w.add_ball(BallSpec::new(unit::<S>(0) * x, r, 2650.0))
+            .unwrap()
+    };
+    let (a, b, c) = (ball(0.0, 0.01), ball(0.0195, 0.01), ball(0.0452, 0.01));
+    // b-c: a gap of 0.0057 m beyond half of 0.01.
+    assert_field("distant pair", w.add_bonds(&[(a, b), (b, c)]), "bond.balls");
+    assert_eq!(w.bond_count(), 0, "a refused call installs nothing");
+    w.add_bonds(&[(a, b)]).unwrap();
+    assert_eq!(w.bond_count(), 1);
+}
+
+#[test]
+fn distant_bonds_are_refused_in_2d() {
+    distant_bond_refused::<D2>();
+}
+
+#[test]
+fn distant_bonds_are_refused_in_3d() {
+    distant_bond_refused::<D3>();
 }
 
 #[test]
@@ -302,4 +348,74 @@ fn bad_settings_are_refused_in_2d() {
 #[test]
 fn bad_settings_are_refused_in_3d() {
     settings_refused::<D3>();
+}
+
+/// Genesis options are checked before any ball is placed: an isotropic stress of zero used to give a NaN
+/// growth factor and a silent loop to the step cap.
+#[test]
+fn bad_genesis_options_are_refused() {
+    use rockdem::genesis::{pack, GenesisOptions, Material, SpecimenShape};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
+    let micro = rockdem::micro::MicroParams::from_path(&path).unwrap();
+    let material = Material::from_micro(&micro);
+    let shape = SpecimenShape::from_micro(&micro, 2).unwrap();
+    for (options, field) in [
+        (
+            GenesisOptions {
+                isotropic_stress: 0.0,
+                ..Default::default()
+            },
+            "genesis.isotropic_stress",
+        ),
+        (
+            GenesisOptions {
+                isotropic_stress: f64::NAN,
+                ..Default::default()
+            },
+            "genesis.isotropic_stress",
+        ),
+        (
+            GenesisOptions {
+                gap_tolerance: -1e-6,
+                ..Default::default()
+            },
+            "genesis.gap_tolerance",
+        ),
+        (
+            GenesisOptions {
+                gap_tolerance: 2.0,
+                ..Default::default()
+            },
+            "genesis.gap_tolerance",
+        ),
+    ] {
+        assert_field(
+            field,
+            pack::<D2>(&material, shape, &options).map(|_| ()),
+            field,
+        );
+    }
+}
+
+/// Balls finite but absurdly far apart: the neighbour grid refuses the extent, naming the positions, and the
+/// world keeps its state (the cell count used to overflow and panic).
+fn huge_extent_refused<S: Space>() {
+    let mut w = World::<S>::new(Settings::default()).unwrap();
+    for x in [-1e200, 0.0, 1e200] {
+        w.add_ball(BallSpec::new(unit::<S>(0) * x, 0.01, 2650.0))
+            .unwrap();
+    }
+    assert_field("balls 1e200 m apart", w.cycle(1), "ball.position");
+    assert_eq!(w.steps(), 0);
+    assert_eq!(w.balls().position[2], unit::<S>(0) * 1e200);
+}
+
+#[test]
+fn a_huge_extent_is_refused_in_2d() {
+    huge_extent_refused::<D2>();
+}
+
+#[test]
+fn a_huge_extent_is_refused_in_3d() {
+    huge_extent_refused::<D3>();
 }

@@ -300,9 +300,10 @@ fn strength_tests_equal_the_rust_lab_tests() {
 
     let specimen = specimen_2d(&micro, false);
     let loading = LoadingOptions::default();
-    let biaxial = triaxial(&specimen, &[0.5e6, 2e6], &loading, &mut |_| {}).unwrap();
-    assert_eq!(value(&out, "peak_0"), biaxial.runs[0].peak, "{out}");
-    assert_eq!(value(&out, "peak_1"), biaxial.runs[1].peak, "{out}");
+    let biaxial = triaxial(&specimen, &[0.5e6, 1e6, 2e6], &loading, &mut |_| {}).unwrap();
+    for (k, run) in biaxial.runs.iter().enumerate() {
+        assert_eq!(value(&out, &format!("peak_{k}")), run.peak, "{out}");
+    }
     assert_eq!(value(&out, "friction_angle_rad"), biaxial.friction_angle);
     assert_eq!(value(&out, "cohesion"), biaxial.cohesion);
     let points: usize = biaxial.runs.iter().map(|r| r.curve.len() - 1).sum();

@@ -286,10 +286,7 @@ fn a_bond_broken_while_the_platens_speed_up_is_not_failure() {
         .max_by(|&i, &j| b.position[i].get(0).total_cmp(&b.position[j].get(0)))
         .unwrap();
     let id = b.id[side];
-    knocked
-        .world
-        .set_velocity(id, Vec2([5.0, 0.0]))
-        .unwrap();
+    knocked.world.set_velocity(id, Vec2([5.0, 0.0])).unwrap();
     let mut early = knocked.world.clone();
     early.cycle(100).unwrap();
     assert!(
@@ -307,4 +304,35 @@ fn a_bond_broken_while_the_platens_speed_up_is_not_failure() {
         reference.ucs
     );
     assert!(r.peak_strain > 0.5 * reference.peak_strain);
+}
+
+/// The triaxial test checks its whole input before the first run: a confining stress that is negative or
+/// repeated, fewer than three of them (two always fit a line exactly), or bad loading options, each refused
+/// naming the field, with no step run (the progress callback never called).
+#[test]
+fn triaxial_input_is_checked_before_any_run() {
+    let s = specimen(&table2(), 0.015);
+    let ok = LoadingOptions::default();
+    let slow = LoadingOptions {
+        strain_rate: 0.0,
+        ..ok
+    };
+    for (confining, options, field) in [
+        (&[1e6, 2e6][..], ok, "confining"),
+        (&[1e6, 2e6, 1e6][..], ok, "confining"),
+        (&[1e6, -1.0, 2e6][..], ok, "confining[1]"),
+        (&[1e6, f64::NAN, 2e6][..], ok, "confining[1]"),
+        (&[0.5e6, 1e6, 2e6][..], slow, "loading.strain_rate"),
+    ] {
+        let mut calls = 0;
+        let e = match triaxial(&s, confining, &options, &mut |_| calls += 1) {
+            Ok(_) => panic!("{confining:?} accepted"),
+            Err(e) => e,
+        };
+        assert_eq!(e.field(), Some(field), "{confining:?}: {e}");
+        assert_eq!(
+            calls, 0,
+            "{confining:?}: refused only after {calls} progress reports"
+        );
+    }
 }

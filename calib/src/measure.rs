@@ -82,17 +82,11 @@ fn run_failure(e: rockdem::Error) -> Failure {
     Failure::Run(e.to_string())
 }
 
-/// A comma list of confining stresses as a paper writes them ("0.5 MPa, 1 MPa, 2 MPa" or SI numbers). The
-/// Mohr-Coulomb fit needs two different ones; checking that here saves the user a run of minutes.
+/// A comma list of confining stresses as a paper writes them ("0.5 MPa, 1 MPa, 2 MPa" or SI numbers), checked
+/// as the kernel's triaxial test will (three or more, distinct) before the specimen is made.
 pub fn parse_confining(text: &str) -> Result<Vec<f64>, Failure> {
     let stresses = parse_stresses("confining", text, rockdem::error::non_negative)?;
-    let first = stresses[0];
-    if stresses.iter().all(|&s3| s3 == first) {
-        return Err(Failure::Input(
-            "confining: the Mohr-Coulomb fit needs at least two different confining stresses"
-                .into(),
-        ));
-    }
+    rockdem::lab::check_confining(&stresses).map_err(|e| Failure::Input(e.to_string()))?;
     Ok(stresses)
 }
 
@@ -444,7 +438,10 @@ mod tests {
             parse_confining("0.5 MPa,1 MPa, 2 MPa").unwrap(),
             vec![0.5e6, 1e6, 2e6]
         );
-        assert_eq!(parse_confining("500000,1e6").unwrap(), vec![0.5e6, 1e6]);
+        assert_eq!(
+            parse_confining("500000,1e6,2e6").unwrap(),
+            vec![0.5e6, 1e6, 2e6]
+        );
     }
 
     #[test]
@@ -452,6 +449,8 @@ mod tests {
         for bad in [
             "1 MPa",
             "1 MPa,1 MPa",
+            "1 MPa,2 MPa",
+            "1 MPa,2 MPa,1 MPa",
             "1 mm,2 MPa",
             "-1 MPa,1 MPa",
             "1 MPa,,2 MPa",

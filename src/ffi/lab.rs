@@ -409,7 +409,7 @@ impl From<&TriaxialResult> for rd_triaxial_result {
     }
 }
 
-/// Runs one test per confining stress (`n` >= 2 of them, `confining` [Pa]); `peaks_out` receives the `n`
+/// Runs one test per confining stress (`n` >= 3 of them, distinct, `confining` [Pa]); `peaks_out` receives the `n`
 /// peak axial stresses sigma_1 [Pa].
 #[no_mangle]
 pub extern "C" fn rd_test_triaxial(

@@ -301,12 +301,16 @@ fn check_struct_size<T>(size: u32, name: &str) -> FfiResult<()> {
 }
 
 /// A versioned input struct, after checking its size.
+/// The size is read before any `&T` exists: a struct from an older header may be smaller than `T`, and a
+/// reference to it would claim bytes that are not there.
 pub(crate) fn versioned_in<'a, T: Versioned>(p: *const T, name: &str) -> FfiResult<&'a T> {
-    let s = borrow(p, name)?;
+    if p.is_null() {
+        return Err(FfiError::null(name));
+    }
     // SAFETY: `Versioned` structs are repr(C) with a u32 first, so the first 4 bytes are `struct_size`.
     let size = unsafe { p.cast::<u32>().read() };
     check_struct_size::<T>(size, name)?;
-    Ok(s)
+    borrow(p, name)
 }
 
 /// The place of a versioned result struct whose `struct_size` the caller has set, checked before any work is

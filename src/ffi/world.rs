@@ -768,7 +768,7 @@ pub extern "C" fn rd_world_install_bonds(
     })
 }
 
-/// Bonds two given balls.
+/// Bonds two given balls, which must touch or stand apart by at most half the smaller radius.
 #[no_mangle]
 pub extern "C" fn rd_world_add_bond(world: *mut rd_world, ball_a: u64, ball_b: u64) -> rd_status {
     guard(|| Ok(dispatch!(AnyWorld, world_mut(world)?, w => w.add_bond(ball_a, ball_b))?))
@@ -907,7 +907,9 @@ pub extern "C" fn rd_world_break_count(world: *const rd_world, out: *mut usize) 
 }
 
 /// Copies the break log from entry `first` on, oldest first, so a host can read just the breaks since its
-/// last call (`count` = entries from `first`; see the preamble for `capacity`).
+/// last call (`count` = entries from `first`; see the preamble for `capacity`). `first` may equal the log's
+/// length (no new break); beyond it is RD_INVALID_ARGUMENT, since no call of rd_world_break_count can have
+/// given it.
 #[no_mangle]
 pub extern "C" fn rd_world_get_breaks(
     world: *const rd_world,
@@ -918,7 +920,12 @@ pub extern "C" fn rd_world_get_breaks(
 ) -> rd_status {
     guard(|| {
         dispatch!(AnyWorld, world_ref(world)?, w => {
-            let log = w.breaks().get(first..).unwrap_or_default();
+            let log = w.breaks().get(first..).ok_or_else(|| {
+                FfiError::invalid(format!(
+                    "first: {first} is beyond the break log's {} entries",
+                    w.breaks().len()
+                ))
+            })?;
             copy_list(log.len(), log.iter().map(bond_break), out, capacity, count, "breaks")
         })
     })

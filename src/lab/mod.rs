@@ -19,7 +19,9 @@ use crate::world::World;
 pub use brazilian::{brazilian, BrazilianResult};
 pub use closure::{closure, ClosureOptions, ClosureResult};
 pub use shear::{direct_shear, ShearOptions, ShearResult};
-pub use triaxial::{triaxial, triaxial_run, TriaxialResult, TriaxialRun};
+pub use triaxial::{
+    check_confining, triaxial, triaxial_run, TriaxialResult, TriaxialRun, MIN_CONFINING,
+};
 pub use uniaxial::{uniaxial, UniaxialResult};
 
 /// How a specimen is loaded.

@@ -55,12 +55,8 @@ pub fn triaxial<S: Space>(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<TriaxialResult> {
     let clock = Instant::now();
-    if confining.len() < 2 {
-        return Err(Error::invalid(
-            "confining",
-            "the Mohr-Coulomb fit needs at least two confining stresses",
-        ));
-    }
+    check_confining(confining)?;
+    options.validate()?;
     let runs = confining
         .iter()
         .map(|&s3| triaxial_run(specimen, s3, options, progress))
@@ -80,6 +76,33 @@ pub fn triaxial<S: Space>(
     })
 }
 
+/// The confining stresses of a Mohr-Coulomb fit, checked before any run: each finite and not negative, no two
+/// equal, and at least three, since a line through two peaks fits them exactly (R^2 = 1 whatever the rock).
+pub fn check_confining(confining: &[f64]) -> Result<()> {
+    for (i, &s3) in confining.iter().enumerate() {
+        non_negative(&format!("confining[{i}]"), s3)?;
+        if let Some(j) = confining[..i].iter().position(|&other| other == s3) {
+            return Err(Error::invalid(
+                "confining",
+                format!("confining[{j}] and confining[{i}] are both {s3} Pa; the fit needs distinct stresses"),
+            ));
+        }
+    }
+    if confining.len() < MIN_CONFINING {
+        return Err(Error::invalid(
+            "confining",
+            format!(
+                "{} given; the Mohr-Coulomb fit needs at least {MIN_CONFINING} confining stresses",
+                confining.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Fewer confining stresses leave the fit's R^2 nothing to measure.
+pub const MIN_CONFINING: usize = 3;
+
 /// One confining stress of the test, on a copy of the specimen: a host that runs several side by side fits
 /// their peaks with [`crate::fit::mohr_coulomb_from_peaks`].
 pub fn triaxial_run<S: Space>(
@@ -89,6 +112,7 @@ pub fn triaxial_run<S: Space>(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<TriaxialRun> {
     let confining = non_negative("confining", confining)?;
+    options.validate()?;
     let mut world = specimen.world.clone();
     let contact = frictionless(&world);
     let area = cross_section(specimen.shape, S::DIM);
