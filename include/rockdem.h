@@ -10,7 +10,10 @@
  *   from two threads at once; different handles may be used from different threads.
  * - Every function returns an rd_status (RD_OK = 0), except rd_last_error_message (a length) and the
  *   rd_*_free functions (nothing). A failed call stores a message for the calling thread, which
- *   rd_last_error_message copies out, and leaves the world as it was before the call.
+ *   rd_last_error_message copies out, and leaves the world as it was before the call, with one exception:
+ *   rd_world_cycle and rd_world_cycle_until keep the steps taken before the failing one (rd_world_steps
+ *   tells how many ran) and undo only that step. RD_INTERNAL (a bug in rockdem, caught before it reaches
+ *   C) undoes the step it happened in too.
  * - A NULL pointer where an object or array is expected is RD_NULL_ARGUMENT, except an array of length 0.
  *   Every other pointer must be valid for the length passed with it.
  * - Vectors are flat arrays of double: `dim` per ball for positions, velocities and forces; for spins and
@@ -1279,9 +1282,11 @@ rd_status rd_world_install_bonds(rd_world *world,
 rd_status rd_world_add_bond(rd_world *world, uint64_t ball_a, uint64_t ball_b);
 
 /**
- * Advances `steps` steps. On RD_UNSTABLE the world holds the state from before the failed step.
+ * Advances `steps` steps. On a failure the steps before the failing one stay taken (rd_world_steps tells how
+ * many) and the world holds the state from before the failed step.
  */
-rd_status rd_world_cycle(rd_world *world, uint64_t steps);
+rd_status rd_world_cycle(rd_world *world,
+                         uint64_t steps);
 
 /**
  * Advances until the simulated time reaches `time` [s].

@@ -4,6 +4,8 @@
 //! state from before the failed step.
 
 use std::collections::HashSet;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -197,7 +199,11 @@ pub struct World<S: Space> {
     breaks: Vec<BondBreak<S>>,
     times: StageTimes,
     threads: usize,
-    pool: Option<rayon::ThreadPool>,
+    /// Shared with the calls running in it, so a panic inside one cannot take the pool away from the world.
+    pool: Option<Arc<rayon::ThreadPool>>,
+    /// A unit test's way to make a step panic after the walls have moved, as a bug would.
+    #[cfg(test)]
+    panic_in_step: bool,
 }
 
 /// A copy of the world, state and history; the copy gets a thread pool of its own of the same size.
@@ -226,6 +232,8 @@ impl<S: Space> Clone for World<S> {
             times: self.times,
             threads: 0,
             pool: None,
+            #[cfg(test)]
+            panic_in_step: false,
         };
         // Building a pool of a size that worked before does not fail short of the OS refusing threads, and
         // then the copy still runs correctly on rayon's global pool.
@@ -264,6 +272,8 @@ impl<S: Space> World<S> {
             times: StageTimes::default(),
             threads: 0,
             pool: None,
+            #[cfg(test)]
+            panic_in_step: false,
         })
     }
 
@@ -277,7 +287,7 @@ impl<S: Space> World<S> {
                 .num_threads(threads)
                 .build()
                 .map_err(|e| Error::invalid("threads", e.to_string()))?;
-            Some(pool)
+            Some(Arc::new(pool))
         };
         self.threads = threads;
         Ok(())
@@ -840,13 +850,10 @@ impl<S: Space> World<S> {
     }
 
     fn in_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
-        let pool = self.pool.take();
-        let result = match &pool {
+        match self.pool.clone() {
             Some(p) => p.install(|| f(self)),
             None => f(self),
-        };
-        self.pool = pool;
-        result
+        }
     }
 
     /// Brings forces, contacts and the critical timestep in line with the current positions after the scene
@@ -857,7 +864,7 @@ impl<S: Space> World<S> {
         } else if let Some(skin) = self.settings.skin {
             self.skin = skin;
         }
-        self.advance(0.0, true)?;
+        self.advance_or_restore(0.0, true)?;
         self.stale = false;
         Ok(())
     }
@@ -869,11 +876,28 @@ impl<S: Space> World<S> {
         let clock = Instant::now();
         let dt = self.next_timestep()?;
         self.times.timestep += clock.elapsed();
-        self.advance(dt, false)?;
+        self.advance_or_restore(dt, false)?;
         self.time += dt;
         self.step += 1;
         self.dt = dt;
         Ok(())
+    }
+
+    /// A step (or a refresh) that fails, by an error or by a panic a host catches (the C ABI does), leaves the
+    /// world as it was: the walls, which move first, go back, and the balls are only committed at its end.
+    fn advance_or_restore(&mut self, dt: f64, force_rebuild: bool) -> Result<()> {
+        let walls = self.walls.clone();
+        match catch_unwind(AssertUnwindSafe(|| self.advance(dt, force_rebuild))) {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => {
+                self.walls = walls;
+                Err(e)
+            }
+            Err(panic) => {
+                self.walls = walls;
+                resume_unwind(panic)
+            }
+        }
     }
 
     /// Stage 1: the timestep, from the stiffnesses of the last force pass.
@@ -942,11 +966,12 @@ impl<S: Space> World<S> {
 
         // 3. Walls.
         let clock = Instant::now();
-        let walls_before = self.walls.clone();
         for w in &mut self.walls {
             w.advance(dt);
         }
         self.times.walls += clock.elapsed();
+        #[cfg(test)]
+        assert!(!self.panic_in_step, "a panic injected by a test");
 
         // 4. Contact detection (Verlet skin).
         let clock = Instant::now();
@@ -956,13 +981,7 @@ impl<S: Space> World<S> {
             || self.reference.len() != n
             || 2.0 * displacement > self.skin
             || displacement + wall_moved > self.skin;
-        let mut lists = match rebuild.then(|| self.build_lists()).transpose() {
-            Ok(lists) => lists,
-            Err(e) => {
-                self.walls = walls_before;
-                return Err(e);
-            }
-        };
+        let mut lists = rebuild.then(|| self.build_lists()).transpose()?;
         self.times.detection += clock.elapsed();
 
         // 5. Force-displacement, every model over its list, then the per-ball sums.
@@ -999,7 +1018,6 @@ impl<S: Space> World<S> {
                     .map(|(k, overlap)| (wall_contacts.ball[k], u32::MAX, overlap))
             });
         if let Some((i, j, overlap)) = fault {
-            self.walls = walls_before;
             let what = if j == u32::MAX {
                 format!(
                     "ball {} overlaps a wall by {overlap:e} m, more than its radius",
@@ -1029,7 +1047,6 @@ impl<S: Space> World<S> {
             match event {
                 JointEvent::Broke(b) => joint_breaks.push((joint_contacts.pairs[k], b)),
                 JointEvent::Overflow { closure } => {
-                    self.walls = walls_before;
                     let (i, j) = joint_contacts.pairs[k];
                     let what = format!(
                         "smooth joint between balls {} and {}: the closure {closure:e} m takes the \
@@ -1052,7 +1069,6 @@ impl<S: Space> World<S> {
         .filter(|o| !o.is_empty())
         .collect();
         if let Some(i) = gather(&outputs, wall_contacts, sums) {
-            self.walls = walls_before;
             return Err(self.ball_fault(step, i, "contact force is no longer finite"));
         }
         // The critical timestep. The stiffness of linear contacts, intact bonds and walls is fixed from one
@@ -1323,4 +1339,43 @@ fn law_of_motion<S: Space>(
             (!(x.is_finite() && v.is_finite() && w.is_finite())).then_some(i)
         })
         .min()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::space::{Vec3, D3};
+
+    /// A step that panics (a bug, which the C ABI catches) undoes itself like a failed one: the wall that had
+    /// moved goes back, and the world keeps its own thread pool (it used to be left on rayon's global one).
+    #[test]
+    fn a_panicking_step_leaves_the_world_as_it_was() {
+        let mut w = World::<D3>::new(Settings::default()).unwrap();
+        w.set_threads(2).unwrap();
+        w.add_ball(BallSpec::new(Vec3([0.0, 0.0, 0.0]), 0.01, 2650.0))
+            .unwrap();
+        let wall = Wall::new(
+            Vec3([0.0, 0.0, -0.02]),
+            Vec3([0.0, 0.0, 1.0]),
+            w.settings().linear,
+        )
+        .unwrap();
+        let k = w.add_wall(wall);
+        w.set_wall_velocity(k, Vec3([0.0, 0.0, 1.0])).unwrap();
+        w.cycle(3).unwrap();
+        let (wall_at, steps) = (w.walls()[k].point, w.steps());
+        w.panic_in_step = true;
+        let caught = catch_unwind(AssertUnwindSafe(|| w.cycle(1)));
+        assert!(caught.is_err(), "the injected panic did not happen");
+        assert_eq!(
+            w.walls()[k].point,
+            wall_at,
+            "the wall stayed where the failed step moved it"
+        );
+        assert_eq!(w.steps(), steps);
+        assert!(w.pool.is_some(), "the world lost its thread pool");
+        w.panic_in_step = false;
+        w.cycle(1).unwrap();
+        assert!(w.walls()[k].point.get(2) > wall_at.get(2));
+    }
 }

@@ -776,7 +776,8 @@ pub extern "C" fn rd_world_add_bond(world: *mut rd_world, ball_a: u64, ball_b: u
 
 // ---- the cycle ----------------------------------------------------------------------------------------------
 
-/// Advances `steps` steps. On RD_UNSTABLE the world holds the state from before the failed step.
+/// Advances `steps` steps. On a failure the steps before the failing one stay taken (rd_world_steps tells how
+/// many) and the world holds the state from before the failed step.
 #[no_mangle]
 pub extern "C" fn rd_world_cycle(world: *mut rd_world, steps: u64) -> rd_status {
     guard(|| Ok(dispatch!(AnyWorld, world_mut(world)?, w => w.cycle(steps))?))
