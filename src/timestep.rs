@@ -1,7 +1,8 @@
 //! The critical timestep from the current contact stiffnesses (PFC's estimate): a ball of mass `m` held by
 //! springs of summed stiffness `K` is stable for `dt < sqrt(m / K)` (half the exact limit `2 sqrt(m/K)` of a
 //! single spring, leaving room for contacts acting together); the rotational analogue uses `I` and the
-//! rotational stiffness.
+//! rotational stiffness. Dashpots shrink it further (`World::dashpot_factor`): a damped step is stable only
+//! while `w dt < 2 (sqrt(1 + zeta^2) - zeta)`.
 //!
 //! `K` sums the stiffness of every pair in the neighbour list, touching or only within the Verlet skin: a
 //! contact that closes during the next step is then already paid for, which the explicit scheme needs since

@@ -883,6 +883,21 @@ impl<S: Space> World<S> {
         Ok(())
     }
 
+    /// How much the dashpots shrink the critical timestep. A dashpot acting on the half-step velocity is stable
+    /// only while `w dt < 2 (sqrt(1 + zeta^2) - zeta)`, so the undamped estimate is scaled by
+    /// `sqrt(1 + zeta^2) - zeta` for the strongest damping in the scene (exactly 1 without dashpots). A sticking
+    /// contact's shear dashpot also damps the coupled slide-and-roll mode, whose damping ratio is
+    /// `sqrt(1 + m R^2 / I)` times the shear one (3.5 under the root for a sphere, 3 for a disk): at the
+    /// undamped estimate that mode went unstable from a shear damping ratio of about 0.5.
+    fn dashpot_factor(&self) -> f64 {
+        let roll = (1.0 + 1.0 / S::ball_inertia(1.0, 1.0)).sqrt();
+        let zeta = std::iter::once(&self.settings.linear)
+            .chain(self.walls.iter().map(|w| &w.contact))
+            .map(|p| p.normal_damping.max(roll * p.shear_damping))
+            .fold(0.0, f64::max);
+        (1.0 + zeta * zeta).sqrt() - zeta
+    }
+
     /// A step (or a refresh) that fails, by an error or by a panic a host catches (the C ABI does), leaves the
     /// world as it was: the walls, which move first, go back, and the balls are only committed at its end.
     fn advance_or_restore(&mut self, dt: f64, force_rebuild: bool) -> Result<()> {
@@ -1154,7 +1169,8 @@ impl<S: Space> World<S> {
         std::mem::swap(&mut b.spin, &mut s.spin);
         std::mem::swap(&mut b.force, &mut s.force);
         std::mem::swap(&mut b.moment, &mut s.moment);
-        (self.critical_dt, self.limiting_ball) = critical;
+        self.critical_dt = critical.0 * self.dashpot_factor();
+        self.limiting_ball = critical.1;
         self.max_speed = speed;
         Ok(())
     }
