@@ -239,7 +239,7 @@ impl<'r> Search<'r> {
     }
 
     fn note_history(&mut self, stage: &Stage, o: &Outcome, bias: &[f64], confirm: bool) {
-        let errors = stage
+        let errors: BTreeMap<TargetKind, f64> = stage
             .targets
             .iter()
             .zip(bias)
@@ -250,6 +250,10 @@ impl<'r> Search<'r> {
                     .map(|v| (t.kind, (v * scale - t.value) / t.value))
             })
             .collect();
+        // A failed test measured nothing: an empty set of errors would read as a perfect point.
+        if errors.len() < stage.targets.len() {
+            return;
+        }
         self.history.push(HistoryPoint {
             spent_s: self.runner.spent_s(),
             stage: stage.kind,
