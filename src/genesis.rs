@@ -405,13 +405,13 @@ pub fn pack<S: Space>(
     let clock = Instant::now();
     options.validate()?;
     material.linear.validate("micro.contact")?;
+    crate::error::positive("micro.genesis_modulus", material.packing_modulus)?;
     material.bond.validate()?;
     let vessel = Vessel::<S>::new(shape)?;
     let mut rng = Rng::new(material.seed);
     let radii = draw_radii::<S>(material, &vessel, &mut rng)?;
     let positions = place(&vessel, &radii, &mut rng)?;
 
-    crate::error::positive("micro.genesis_modulus", material.packing_modulus)?;
     let frictionless = material.packing_contact();
     let settings = Settings::<S> {
         local_damping: material.local_damping.max(0.7),
