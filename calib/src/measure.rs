@@ -86,7 +86,8 @@ fn run_failure(e: rockdem::Error) -> Failure {
 /// as the kernel's triaxial test will (three or more, distinct) before the specimen is made.
 pub fn parse_confining(text: &str) -> Result<Vec<f64>, Failure> {
     let stresses = parse_stresses("confining", text, rockdem::error::non_negative)?;
-    rockdem::lab::check_confining(&stresses).map_err(|e| Failure::Input(e.to_string()))?;
+    rockdem::lab::check_fit_stresses("confining", &stresses)
+        .map_err(|e| Failure::Input(e.to_string()))?;
     Ok(stresses)
 }
 

@@ -10,7 +10,7 @@ pub mod uniaxial;
 
 use crate::contact::linear::LinearParams;
 use crate::contact::parallel_bond::BreakMode;
-use crate::error::{positive, Error, Result};
+use crate::error::{non_negative, positive, Error, Result};
 use crate::genesis::SpecimenShape;
 use crate::space::{unit, Space, Vector};
 use crate::wall::Wall;
@@ -19,9 +19,7 @@ use crate::world::World;
 pub use brazilian::{brazilian, BrazilianResult};
 pub use closure::{closure, ClosureOptions, ClosureResult};
 pub use shear::{direct_shear, ShearOptions, ShearResult};
-pub use triaxial::{
-    check_confining, triaxial, triaxial_run, TriaxialResult, TriaxialRun, MIN_CONFINING,
-};
+pub use triaxial::{triaxial, triaxial_run, TriaxialResult, TriaxialRun};
 pub use uniaxial::{uniaxial, UniaxialResult};
 
 /// How a specimen is loaded.
@@ -176,6 +174,34 @@ impl Platens {
         Ok(())
     }
 }
+
+/// The stresses a line is fitted through (the Mohr-Coulomb envelope of triaxial peaks, a joint's strength
+/// from direct shear runs), checked before any run: each finite and not negative, no two equal, and at least
+/// `MIN_FIT_STRESSES`, since a line through two points fits them exactly (R^2 = 1 whatever the rock).
+pub fn check_fit_stresses(field: &str, stresses: &[f64]) -> Result<()> {
+    for (i, &s) in stresses.iter().enumerate() {
+        non_negative(&format!("{field}[{i}]"), s)?;
+        if let Some(j) = stresses[..i].iter().position(|&other| other == s) {
+            return Err(Error::invalid(
+                field,
+                format!("{field}[{j}] and {field}[{i}] are both {s} Pa; the fit needs distinct stresses"),
+            ));
+        }
+    }
+    if stresses.len() < MIN_FIT_STRESSES {
+        return Err(Error::invalid(
+            field,
+            format!(
+                "{} given; the fit needs at least {MIN_FIT_STRESSES} stresses",
+                stresses.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Fewer stresses leave the fit's R^2 nothing to measure.
+pub const MIN_FIT_STRESSES: usize = 3;
 
 /// The cross-section a platen loads, as a lab would compute it from the nominal size (2D: per unit thickness).
 pub fn cross_section(shape: SpecimenShape, dim: usize) -> f64 {

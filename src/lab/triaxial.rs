@@ -5,10 +5,10 @@
 use std::time::Instant;
 
 use super::{
-    compress, count_breaks, cross_section, frictionless, lateral_normals, touching_wall,
-    BreakCounts, CurvePoint, LoadingOptions, Platens, Progress,
+    check_fit_stresses, compress, count_breaks, cross_section, frictionless, lateral_normals,
+    touching_wall, BreakCounts, CurvePoint, LoadingOptions, Platens, Progress,
 };
-use crate::error::{non_negative, Error, Result};
+use crate::error::{non_negative, Result};
 use crate::fit::mohr_coulomb_from_peaks;
 use crate::genesis::{Specimen, SpecimenShape, FACETS};
 use crate::space::{Space, Vector};
@@ -55,7 +55,7 @@ pub fn triaxial<S: Space>(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<TriaxialResult> {
     let clock = Instant::now();
-    check_confining(confining)?;
+    check_fit_stresses("confining", confining)?;
     options.validate()?;
     let runs = confining
         .iter()
@@ -75,33 +75,6 @@ pub fn triaxial<S: Space>(
         wall_s: clock.elapsed().as_secs_f64(),
     })
 }
-
-/// The confining stresses of a Mohr-Coulomb fit, checked before any run: each finite and not negative, no two
-/// equal, and at least three, since a line through two peaks fits them exactly (R^2 = 1 whatever the rock).
-pub fn check_confining(confining: &[f64]) -> Result<()> {
-    for (i, &s3) in confining.iter().enumerate() {
-        non_negative(&format!("confining[{i}]"), s3)?;
-        if let Some(j) = confining[..i].iter().position(|&other| other == s3) {
-            return Err(Error::invalid(
-                "confining",
-                format!("confining[{j}] and confining[{i}] are both {s3} Pa; the fit needs distinct stresses"),
-            ));
-        }
-    }
-    if confining.len() < MIN_CONFINING {
-        return Err(Error::invalid(
-            "confining",
-            format!(
-                "{} given; the Mohr-Coulomb fit needs at least {MIN_CONFINING} confining stresses",
-                confining.len()
-            ),
-        ));
-    }
-    Ok(())
-}
-
-/// Fewer confining stresses leave the fit's R^2 nothing to measure.
-pub const MIN_CONFINING: usize = 3;
 
 /// One confining stress of the test, on a copy of the specimen: a host that runs several side by side fits
 /// their peaks with [`crate::fit::mohr_coulomb_from_peaks`].

@@ -995,14 +995,7 @@ fn parse_tests(root: &toml::Table) -> Result<TestSettings, Failure> {
         ("tests.confining", &confining),
         ("tests.shear_normal_stresses", &shear_normal_stresses),
     ] {
-        let mut distinct = list.clone();
-        distinct.sort_by(f64::total_cmp);
-        distinct.dedup();
-        if distinct.len() < 3 || distinct.len() != list.len() {
-            return Err(input(format!(
-                "{field}: give three or more different stresses (two always fit a line exactly)"
-            )));
-        }
+        rockdem::lab::check_fit_stresses(field, list).map_err(|e| input(e.to_string()))?;
     }
     let closure_max_stress = match t.get("closure_max_stress") {
         Some(v) => {
