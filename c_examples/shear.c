@@ -81,6 +81,8 @@ static int shear(const rd_specimen *specimen, const rd_joint_params *joint, uint
     options.normal_stresses = &sigma_n;
     options.normal_stress_count = 1;
     options.shear_displacement = displacement;
+    /* Stop at `displacement`, short as it may be (0.1 mm under valgrind), not past the joint's slip. */
+    options.slip_multiple = 0.0;
     options.shear_velocity = 0.2;
     options.rule = rule;
     options.runs_out = run;
@@ -97,7 +99,8 @@ static int shear(const rd_specimen *specimen, const rd_joint_params *joint, uint
 
     expect_true(curve.calls == 1 && curve.run == 0, "the curve callback is called once, for run 0");
     expect_true(curve.points == run->curve_points && curve.points > 0, "the curve has the run's points");
-    expect_true(curve.last >= displacement, "the curve reaches the shear displacement");
+    expect_true(curve.last >= displacement && run->shear_displacement == displacement,
+                "the curve reaches the shear displacement, and the run reports it");
     expect_true(fabs(curve.tail_joint_tau - run->joint_residual_shear) <= 1e-12 * fabs(run->joint_residual_shear),
                 "the joint residual shear is the curve's mean over its last fifth");
     expect_true(run->normal_stress == sigma_n, "the run is at the normal stress asked for");

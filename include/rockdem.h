@@ -757,6 +757,10 @@ typedef struct {
    */
   double normal_stress;
   /**
+   * How far the run sheared [m]: see rd_shear_options.slip_multiple.
+   */
+  double shear_displacement;
+  /**
    * Initial slope of shear stress against shear displacement (secant to half the peak) [Pa/m].
    */
   double shear_stiffness;
@@ -854,7 +858,8 @@ typedef struct {
    */
   size_t normal_stress_count;
   /**
-   * Each run stops at this shear displacement [m].
+   * Each run shears at least this far [m], and on to slip_multiple mu^J sigma_n / k_s^J where that is
+   * longer (rd_shear_run.shear_displacement says how far it went).
    */
   double shear_displacement;
   /**
@@ -890,6 +895,12 @@ typedef struct {
    */
   rd_progress_fn progress;
   void *progress_user;
+  /**
+   * How many times mu^J sigma_n / k_s^J, the displacement at which the joint's contacts slide, each run
+   * shears at least, so that its residual lies past the elastic rise: 4 by default, 0 to stop at
+   * shear_displacement.
+   */
+  double slip_multiple;
 } rd_shear_options;
 
 /**

@@ -155,10 +155,12 @@ pub struct Joints<S: Space> {
     pub params: Vec<JointParams>,
     /// Side marks per joint and ball index; balls added after a joint are unmarked.
     marks: Vec<Vec<i8>>,
-    /// Unit normals and each ball's height above the joint at installation, by joint (see
-    /// [`crate::contact::smooth_joint::JointPairs`]).
-    pub normals: Vec<S::V>,
-    pub rest_heights: Vec<Vec<f64>>,
+    /// Each ball's position at installation, by joint (see [`crate::contact::smooth_joint::JointPairs`]).
+    pub rest_positions: Vec<Vec<S::V>>,
+    /// By joint, the most closure a contact may start at, from the last step's contacts (see
+    /// [`crate::contact::smooth_joint::entry_closures`]), and the scratch it is summed in.
+    pub entry_closures: Vec<f64>,
+    pub stress_sums: Vec<(f64, u32)>,
     pub contacts: PairContacts<SmoothJointState<S>, S>,
     /// Strength draws of bonded joints, by joint.
     rng: Vec<Rng>,
@@ -201,9 +203,8 @@ impl<S: Space> Joints<S> {
         self.planes.push(joint);
         self.params.push(joint.params);
         self.marks.push(marks);
-        self.normals.push(joint.normal);
-        self.rest_heights
-            .push(position.iter().map(|&x| joint.height(x)).collect());
+        self.rest_positions.push(position.to_vec());
+        self.entry_closures.push(0.0);
         Ok(self.planes.len() as u32 - 1)
     }
 
@@ -259,9 +260,9 @@ impl<S: Space> Joints<S> {
             m.resize(balls, 0);
             *m = order.iter().map(|&k| m[k as usize]).collect();
         }
-        for h in &mut self.rest_heights {
-            h.resize(balls, f64::NAN);
-            *h = order.iter().map(|&k| h[k as usize]).collect();
+        for x in &mut self.rest_positions {
+            x.resize(balls, unknown());
+            *x = order.iter().map(|&k| x[k as usize]).collect();
         }
         self.contacts.remap(balls, map, true);
     }
@@ -271,10 +272,15 @@ impl<S: Space> Joints<S> {
             m.resize(balls + 1, 0);
             m.swap_remove(to as usize);
         }
-        for h in &mut self.rest_heights {
-            h.resize(balls + 1, f64::NAN);
-            h.swap_remove(to as usize);
+        for x in &mut self.rest_positions {
+            x.resize(balls + 1, unknown());
+            x.swap_remove(to as usize);
         }
         self.contacts.remap(balls, map, true);
     }
+}
+
+/// The rest position of a ball added after the joint.
+fn unknown<V: Vector>() -> V {
+    V::from_fn(|_| f64::NAN)
 }

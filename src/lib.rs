@@ -6,6 +6,11 @@
 //! [`World<S>`](world::World), serves both dimensions through the [`Space`](space::Space) trait. The physics
 //! follows Potyondy & Cundall (2004) and the Itasca PFC manuals; `shared/design/physics.md` states the laws.
 
+/// Bumped whenever a change alters what a test computes beyond rounding (a contact law, a lab procedure), so
+/// that a calibration journal written before it is not replayed as current. 2: smooth-joint contacts that form
+/// during a run take up the joint's slip and are capped in stress; shear runs go past the elastic rise.
+pub const RESULTS_REVISION: u32 = 2;
+
 pub mod ball;
 pub mod contact;
 pub mod error;

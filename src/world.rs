@@ -15,7 +15,7 @@ use crate::contact::linear::{LinearPairs, LinearParams, LinearState, TooDeep};
 use crate::contact::parallel_bond::{
     BondFailure, BondPairs, BondParams, BondState, Bonds, BreakMode,
 };
-use crate::contact::smooth_joint::{JointEvent, JointPairs, SmoothJointState};
+use crate::contact::smooth_joint::{entry_closures, JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
     add_stiffness, add_wall_stiffness, ball_removed, critical_dt, gather, pair_pass, BallStiffness,
     BallSums, BallView, PairContacts, PairModel, SecondOut, WallContacts, GRAIN,
@@ -1053,8 +1053,8 @@ impl<S: Space> World<S> {
         let failures = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
         let joint_model = JointPairs {
             params: &self.joints.params,
-            normals: &self.joints.normals,
-            rest_heights: &self.joints.rest_heights,
+            rest_positions: &self.joints.rest_positions,
+            entry_closures: &self.joints.entry_closures,
         };
         let joint_events = pair_pass(&view, joint_contacts, &joint_model, dt, &mut sums);
         let mut joint_breaks = Vec::new();
@@ -1114,6 +1114,15 @@ impl<S: Space> World<S> {
             }
             None => (f64::INFINITY, 0),
         };
+        if !joint_contacts.is_empty() {
+            entry_closures(
+                &self.joints.params,
+                (&joint_contacts.pairs, &joint_contacts.state.nxt),
+                view.radius,
+                &mut self.joints.stress_sums,
+                &mut self.joints.entry_closures,
+            );
+        }
         self.times.gather += clock.elapsed();
 
         // 6. Wall forces and servo control.

@@ -9,7 +9,7 @@
 //! --ignored --nocapture`.
 
 use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
-use rockdem::lab::shear::ShearRun;
+use rockdem::lab::shear::{ShearPoint, ShearRun};
 use rockdem::lab::{direct_shear, ShearOptions};
 use rockdem::{BondParams, JointParams, JointRule, LinearParams, Strength, D2};
 
@@ -74,22 +74,23 @@ fn shear(specimen: &Specimen<D2>, rule: JointRule, offset: f64, displacement: f6
     result.runs.remove(0)
 }
 
-/// Mean shear stress over a band of shear displacement.
-fn mean_between(run: &ShearRun, from: f64, to: f64) -> f64 {
+/// Mean of a shear stress over a band of shear displacement.
+fn mean_between(run: &ShearRun, from: f64, to: f64, stress: impl Fn(&ShearPoint) -> f64) -> f64 {
     let tau: Vec<f64> = run
         .curve
         .iter()
         .filter(|p| (from..to).contains(&p.shear_displacement))
-        .map(|p| p.shear_stress)
+        .map(stress)
         .collect();
     tau.iter().sum::<f64>() / tau.len() as f64
 }
 
 fn describe(name: &str, run: &ShearRun) {
     eprintln!(
-        "{name}: peak {:.3} MPa, residual {:.3} MPa, breaks {} tension + {} shear ({} near the joint), {} steps",
+        "{name}: peak {:.3} MPa, residual {:.3} MPa (the joint's own {:.3} MPa), breaks {} tension + {} shear ({} near the joint), {} steps",
         run.peak_shear / 1e6,
         run.residual_shear / 1e6,
+        run.joint_residual_shear / 1e6,
         run.breaks.tension,
         run.breaks.shear,
         run.breaks_near_joint,
@@ -97,24 +98,43 @@ fn describe(name: &str, run: &ShearRun) {
     );
 }
 
-/// Regular interlocks (stress above mu sigma past D_min, bonds broken), JSC slides at mu sigma.
+/// Regular interlocks (stress above mu sigma past D_min, carried by ordinary contacts, bonds broken), JSC
+/// slides at mu sigma. Past D_min, the joint's own shear stress under JSC is `mu^J sigma_n` within 3%, and the
+/// walls' within 15%: they also carry the drag of local damping on the moving half, which grows with the box's
+/// speed (at 0.05 m/s they read 4% above the joint, at 0.2 m/s 10%). The regular rule's excess over JSC on the
+/// walls is in part dynamic too (1.7x at 0.2 m/s, 1.14x at 0.1, 1.11x at 0.05 m/s): what marks the
+/// interlocking at any speed is that the joint's own contacts carry a fifth or more less than JSC's (past D_min
+/// 0.38 against 0.51 MPa off centre, by the end 0.07 against 0.51 MPa centred), the rest going through
+/// ordinary contacts across the plane, and the bonds it breaks.
 fn compare(specimen: &Specimen<D2>, offset: f64, displacement: f64) {
     let regular = shear(specimen, JointRule::Regular, offset, displacement);
     let jsc = shear(specimen, JointRule::Jsc, offset, displacement);
     describe("regular", &regular);
     describe("jsc", &jsc);
     let sliding = MU_J * SIGMA_N;
-    let after = |run: &ShearRun| mean_between(run, D_MIN, displacement);
+    let walls = |run: &ShearRun| mean_between(run, D_MIN, displacement, |p| p.shear_stress);
+    let joint = |run: &ShearRun| mean_between(run, D_MIN, displacement, |p| p.joint_shear_stress);
     assert!(
-        (after(&jsc) / sliding - 1.0).abs() < 0.1,
-        "jsc past D_min: {} Pa against mu sigma = {sliding} Pa",
-        after(&jsc)
+        (joint(&jsc) / sliding - 1.0).abs() < 0.03,
+        "jsc's joint past D_min: {} Pa against mu sigma = {sliding} Pa",
+        joint(&jsc)
     );
     assert!(
-        after(&regular) > 1.15 * after(&jsc),
+        (walls(&jsc) / sliding - 1.0).abs() < 0.15,
+        "jsc's walls past D_min: {} Pa against mu sigma = {sliding} Pa",
+        walls(&jsc)
+    );
+    assert!(
+        walls(&regular) > 1.1 * walls(&jsc),
         "regular past D_min: {} Pa, jsc {} Pa: no interlocking shown",
-        after(&regular),
-        after(&jsc)
+        walls(&regular),
+        walls(&jsc)
+    );
+    assert!(
+        joint(&regular) < 0.8 * joint(&jsc),
+        "the regular rule's joint carries {} Pa of jsc's {} Pa: nothing goes round it",
+        joint(&regular),
+        joint(&jsc)
     );
     let broken = |r: &ShearRun| r.breaks.tension + r.breaks.shear;
     assert!(
@@ -149,9 +169,11 @@ fn figure6_full_size() {
 
 /// An unbonded smooth joint between two bonded blocks (JSC) at three normal stresses: once sliding, the joint's
 /// shear stress is `mu^J sigma_n` (the lid's) within 2%, and the least-squares line through the residual
-/// strengths gives the friction angle `atan(mu^J)` within a degree. A stiff shear spring keeps the stick phase
-/// of newly formed contacts short and a stiff normal spring keeps the closure small against the balls. The joint's own stresses are used because the walls' measure carries the
-/// drag of local damping on the moving half (a few percent here; see `ShearRun::joint_residual_shear`).
+/// strengths gives the friction angle `atan(mu^J)` within a degree, with figure 6's stiffnesses. Contacts that
+/// form while the joint slides take up its slip (within the friction limit): started without shear, they stuck
+/// until each had slid `mu^J sigma / k_s^J` itself, and tau / sigma came out 0.487 at 0.25 MPa. The joint's own
+/// stresses are used because the walls' measure carries the drag of local damping on the moving half (about
+/// 10% at this speed; see `ShearRun::joint_residual_shear`).
 #[test]
 fn smooth_joint_friction_angle_is_atan_mu() {
     let specimen = figure6_specimen(0.04, 0.02, 3);
@@ -162,15 +184,14 @@ fn smooth_joint_friction_angle_is_atan_mu() {
         rule: JointRule::Jsc,
         ..ShearOptions::default()
     };
-    let joint = JointParams::new(100e9, 0.0, 100e9, MU_J);
-    let result = direct_shear(&specimen, &joint, &options, &mut |_| {}).expect("shear");
+    let result = direct_shear(&specimen, &figure6_joint(), &options, &mut |_| {}).expect("shear");
     for run in &result.runs {
         let sliding: Vec<_> = run
             .curve
             .iter()
             .filter(|p| p.shear_displacement >= D_MIN)
             .collect();
-        let mean = |f: &dyn Fn(&rockdem::lab::shear::ShearPoint) -> f64| {
+        let mean = |f: &dyn Fn(&ShearPoint) -> f64| {
             sliding.iter().map(|p| f(p)).sum::<f64>() / sliding.len() as f64
         };
         let (tau, sigma) = (

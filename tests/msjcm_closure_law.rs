@@ -299,3 +299,67 @@ fn overflowing_closure_is_an_error_and_keeps_the_state() {
     }
     panic!("the closure never overflowed");
 }
+
+/// A ball that has moved on its own since the joint was installed (come loose from its block) meets a ball of
+/// the other side. Its approach since installation, 0.4 mm here, is no closure of the joint: by the MSJCM law
+/// it would carry 1.2e10 Pa (e^11 above k_min / B), a stored energy that flung balls apart at a km/s in the
+/// Table 1 calibration's 3D shear box. A contact starts at no more than e^2 times the mean stress of its
+/// joint's touching contacts, here none: at zero stress, and from there it follows the law.
+fn loose_ball_enters_the_joint_unloaded<S: Space>() {
+    let (up, across) = (unit::<S::V>(S::DIM - 1), unit::<S::V>(0));
+    let dt = 1e-7;
+    let settings = Settings::<S> {
+        fixed_dt: Some(dt),
+        ..Settings::default()
+    };
+    let mut w = World::<S>::new(settings).unwrap();
+    let a = w.add_ball(BallSpec::new(S::V::zero(), R, 2650.0)).unwrap();
+    let b = w
+        .add_ball(BallSpec::new(
+            up * (2.0 * R) + across * (3.0 * R),
+            R,
+            2650.0,
+        ))
+        .unwrap();
+    for id in [a, b] {
+        w.set_fixity(id, Fixity::ALL).unwrap();
+    }
+    w.add_joint(Joint::new(up * R, up, None, msjcm(ClosureUpdate::Exact)).unwrap())
+        .unwrap();
+    let rise = 0.4e-3;
+    assert!(closure_stress(rise, KN_MIN, B) > 1e10);
+    // Up by `rise`, then across until the balls touch, then 0.02 mm closer along the joint's normal.
+    w.set_velocity(a, up * SPEED).unwrap();
+    w.cycle((rise / SPEED / dt).round() as u64).unwrap();
+    let touch = 3.0 * R - (4.0 * R * R - (2.0 * R - rise).powi(2)).sqrt();
+    w.set_velocity(a, across * SPEED).unwrap();
+    w.cycle((touch / SPEED / dt).ceil() as u64 + 1).unwrap();
+    let met = joint_state(&w);
+    assert!(met.engaged, "the balls touch: {met:?}");
+    assert_eq!(
+        met.normal_stress, 0.0,
+        "the loose ball brought a stress with it"
+    );
+    let closing = 0.02e-3;
+    w.set_velocity(a, up * SPEED).unwrap();
+    let steps = (closing / SPEED / dt).round() as u64;
+    w.cycle(steps).unwrap();
+    let s = joint_state(&w);
+    let exact = closure_stress(s.closure, KN_MIN, B);
+    assert!(
+        (s.closure / closing - 1.0).abs() < 0.02 && (s.normal_stress / exact - 1.0).abs() < 1e-9,
+        "closure {} m (closed {closing} m since the touch), stress {} Pa against the law's {exact} Pa",
+        s.closure,
+        s.normal_stress
+    );
+}
+
+#[test]
+fn loose_ball_enters_the_joint_unloaded_2d() {
+    loose_ball_enters_the_joint_unloaded::<D2>();
+}
+
+#[test]
+fn loose_ball_enters_the_joint_unloaded_3d() {
+    loose_ball_enters_the_joint_unloaded::<D3>();
+}

@@ -337,6 +337,8 @@ pub struct ShearRuleOutput {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ShearRunOutput {
     pub normal_stress_pa: f64,
+    /// How far the run sheared: the asked displacement, or 4 mu^J sigma_n / k_s^J where that is longer.
+    pub shear_displacement_m: f64,
     pub shear_stiffness_pa_per_m: f64,
     pub peak_shear_pa: f64,
     pub residual_shear_pa: f64,
@@ -361,6 +363,7 @@ impl From<&ShearRun> for ShearRunOutput {
     fn from(r: &ShearRun) -> Self {
         ShearRunOutput {
             normal_stress_pa: r.normal_stress,
+            shear_displacement_m: r.shear_displacement,
             shear_stiffness_pa_per_m: r.shear_stiffness,
             peak_shear_pa: r.peak_shear,
             residual_shear_pa: r.residual_shear,

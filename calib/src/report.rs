@@ -348,7 +348,7 @@ fn shear_rows(s: &ShearOutput) -> String {
     text += &row(
         "shear",
         format!(
-            "to {} mm at {} m/s",
+            "to {} mm at least (further where 4 mu^J sigma_n / k_s^J is) at {} m/s",
             1e3 * s.shear_displacement_m,
             s.shear_velocity_m_per_s
         ),
@@ -376,13 +376,14 @@ fn shear_rule_rows(r: &ShearRuleOutput) -> String {
         text += &row("peak friction angle", format!("{phi:.1} deg"));
     }
     text += &format!(
-        "  {:<10}{:<14}{:<12}{:<12}{:<24}{:<12}{}\n",
-        "normal", "stiffness", "peak", "residual", "bond breaks", "near joint", "steps"
+        "  {:<10}{:<10}{:<14}{:<12}{:<12}{:<24}{:<12}{}\n",
+        "normal", "sheared", "stiffness", "peak", "residual", "bond breaks", "near joint", "steps"
     );
     for run in &r.runs {
         text += &format!(
-            "  {:<10}{:<14}{:<12}{:<12}{:<24}{:<12}{}\n",
+            "  {:<10}{:<10}{:<14}{:<12}{:<12}{:<24}{:<12}{}\n",
             nominal_mpa(run.normal_stress_pa),
+            format!("{:.1} mm", 1e3 * run.shear_displacement_m),
             gpa_per_m(run.shear_stiffness_pa_per_m),
             format!("{:.3} MPa", run.peak_shear_pa / 1e6),
             format!("{:.3} MPa", run.residual_shear_pa / 1e6),
@@ -512,16 +513,19 @@ fn shear_files(s: &ShearOutput) -> Vec<(String, String)> {
             );
             let colour = if both { j } else { k * rule.runs.len() + j };
             let mut csv = String::from(
-                "step,shear_displacement_m,shear_stress_pa,normal_displacement_m,normal_stress_pa\n",
+                "step,shear_displacement_m,shear_stress_pa,normal_displacement_m,normal_stress_pa,\
+                 joint_shear_stress_pa,joint_normal_stress_pa\n",
             );
             for p in &run.curve {
                 csv += &format!(
-                    "{},{},{},{},{}\n",
+                    "{},{},{},{},{},{},{}\n",
                     p.step,
                     p.shear_displacement,
                     p.shear_stress,
                     p.normal_displacement,
-                    p.normal_stress
+                    p.normal_stress,
+                    p.joint_shear_stress,
+                    p.joint_normal_stress
                 );
             }
             files.push((format!("shear_{tag}.csv"), csv));

@@ -144,9 +144,10 @@ pub fn stress_closure(sigma: f64, k_min: f64, b: f64) -> f64 {
 /// A smooth joint's history. Its normal is the joint's, oriented from side 1 to side 2, and stays fixed in
 /// space. The closure `u` is how far the two sides of the joint have approached along that normal since the
 /// joint was installed (dilation included): a contact present at installation starts at 0, one that forms
-/// later starts, when its balls first touch, at the approach of its two balls since installation (so a pair
-/// that meets while the sides slide carries the joint's stress, and sliding does not compact the joint).
-/// A contact carries load while its balls touch (or while bonded).
+/// later starts, when its balls first touch, at the approach of its two balls since installation, and with
+/// the shear force of their slip since installation within the friction limit (so a pair that meets while the
+/// sides slide carries the joint's stress and slides with it, and sliding does not compact the joint). A
+/// contact carries load while its balls touch (or while bonded).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SmoothJointState<S: Space> {
     pub normal: S::V,
@@ -209,29 +210,72 @@ impl<S: Space> super::Sided for SmoothJointState<S> {
     }
 }
 
-/// The pass's view of the joints, by joint index: parameters, unit normals, and each ball's height above the
-/// joint at installation (NaN for a ball added since), from which a new contact's closure follows.
+/// The pass's view of the joints, by joint index: parameters and each ball's position at installation (NaN for a ball added since), from which a new contact's closure and slip follow.
 pub struct JointPairs<'a, S: Space> {
     pub params: &'a [JointParams],
-    pub normals: &'a [S::V],
-    pub rest_heights: &'a [Vec<f64>],
+    pub rest_positions: &'a [Vec<S::V>],
+    /// By joint, the most closure a contact may start or touch again at (see [`entry_closures`]).
+    pub entry_closures: &'a [f64],
+}
+
+/// A contact that starts (or touches again) carries at most this many times its joint's mean contact stress
+/// (its closure at most that stress's plus its own closing in the step). The approach since installation it starts from is the joint's closure only for balls that moved with their
+/// block; a ball that came loose (broken bonds at the box's edges) has none, and under the MSJCM's exponential
+/// law a few tenths of a millimetre of it is a stress of 1e10 Pa, whose energy flung balls apart at a km/s
+/// (the 3D shear box of the Table 1 calibration blew up so). `e^2` keeps a contact from starting more than two
+/// e-folds of the law above the mean, far above where the force chains of a packing end.
+pub const ENTRY_STRESS_FACTOR: f64 = std::f64::consts::E * std::f64::consts::E;
+
+/// The entry closures of [`JointPairs`], by joint, from the mean stress of each joint's touching contacts:
+/// the closure of [`ENTRY_STRESS_FACTOR`] times that mean (0 while no contact touches). `sums` is scratch.
+pub fn entry_closures<S: Space>(
+    params: &[JointParams],
+    contacts: (&[(u32, u32)], &[SmoothJointState<S>]),
+    radius: &[f64],
+    sums: &mut Vec<(f64, u32)>,
+    out: &mut [f64],
+) {
+    sums.clear();
+    sums.resize(params.len(), (0.0, 0));
+    for (&(i, j), c) in contacts.0.iter().zip(contacts.1) {
+        if c.normal_force > 0.0 {
+            let p = &params[c.joint as usize];
+            let sum = &mut sums[c.joint as usize];
+            sum.0 += c.normal_force / p.area::<S>(radius[i as usize], radius[j as usize]);
+            sum.1 += 1;
+        }
+    }
+    for ((p, &(sum, n)), closure) in params.iter().zip(sums.iter()).zip(out) {
+        let mean = sum / f64::from(n.max(1));
+        *closure = stress_closure(
+            ENTRY_STRESS_FACTOR * mean,
+            p.normal_stiffness,
+            p.closure_rate,
+        );
+    }
 }
 
 impl<S: Space> JointPairs<'_, S> {
-    /// How far balls `i` and `j` have approached along the oriented normal `n` since installation.
-    fn approach(&self, joint: usize, (i, j): (usize, usize), n: S::V, balls: &BallView<S>) -> f64 {
-        let rest = &self.rest_heights[joint];
-        let (hi, hj) = (
-            rest.get(i).copied().unwrap_or(f64::NAN),
-            rest.get(j).copied().unwrap_or(f64::NAN),
-        );
-        let then = (hj - hi) * n.dot(self.normals[joint]);
-        let now = (balls.position[j] - balls.position[i]).dot(n);
-        let u = then - now;
+    /// How far balls `i` and `j` have approached along the oriented normal `n` since installation, and how far
+    /// `j` has slid past `i` along the joint; nothing for a ball added since.
+    fn since_installation(
+        &self,
+        joint: usize,
+        (i, j): (usize, usize),
+        n: S::V,
+        balls: &BallView<S>,
+    ) -> (f64, S::V) {
+        let rest = &self.rest_positions[joint];
+        let then = match (rest.get(i), rest.get(j)) {
+            (Some(&xi), Some(&xj)) => xj - xi,
+            _ => return (0.0, S::V::zero()),
+        };
+        let moved = balls.position[j] - balls.position[i] - then;
+        let u = -moved.dot(n);
         if u.is_finite() {
-            u
+            (u, moved + n * u)
         } else {
-            0.0
+            (0.0, S::V::zero())
         }
     }
 }
@@ -309,22 +353,23 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
             return (state, idle(state), None);
         }
         if !old.engaged || old.gap >= 0.0 {
-            // The balls (re)start touching: the stress is the law's at the closure; a new contact has no shear
-            // yet, one that touches again takes up its kept shear force within the friction limit.
-            let u = if old.engaged {
-                old.closure + du_n
+            // The balls (re)start touching: the stress is the law's at the closure. A new contact takes up the
+            // joint's state where it forms, as an interface rather than a fresh pair would: the shear of the
+            // slip since installation, within the friction limit (starting at none, a contact that forms while
+            // the joint slides sticks until it has slid mu sigma / k_s itself, longer than contacts live at a
+            // few MPa, and the joint's friction angle came out below atan(mu^J)); one that touches again takes
+            // up its kept shear force.
+            let (u, kept) = if old.engaged {
+                (old.closure + du_n, old.shear_force)
             } else {
-                self.approach(old.joint as usize, (i, j), n, balls)
+                let (u, slip) = self.since_installation(old.joint as usize, (i, j), n, balls);
+                (u, slip * -(p.shear_stiffness * area))
             };
+            let u = u.min(self.entry_closures[old.joint as usize] + du_n.max(0.0));
             let sigma = if u > 0.0 { p.stress(u) } else { 0.0 };
             if !sigma.is_finite() {
                 return (*old, idle(*old), Some(JointEvent::Overflow { closure: u }));
             }
-            let kept = if old.engaged {
-                old.shear_force
-            } else {
-                S::V::zero()
-            };
             let (limit, magnitude) = (p.friction * sigma * area, kept.norm());
             let shear = if magnitude > limit {
                 kept * (limit / magnitude)

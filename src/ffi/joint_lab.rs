@@ -270,6 +270,8 @@ impl From<&ShearPoint> for rd_shear_point {
 pub struct rd_shear_run {
     /// The normal stress the lid held [Pa].
     pub normal_stress: f64,
+    /// How far the run sheared [m]: see rd_shear_options.slip_multiple.
+    pub shear_displacement: f64,
     /// Initial slope of shear stress against shear displacement (secant to half the peak) [Pa/m].
     pub shear_stiffness: f64,
     /// Peak shear stress [Pa].
@@ -296,6 +298,7 @@ impl From<&ShearRun> for rd_shear_run {
     fn from(r: &ShearRun) -> Self {
         rd_shear_run {
             normal_stress: r.normal_stress,
+            shear_displacement: r.shear_displacement,
             shear_stiffness: r.shear_stiffness,
             peak_shear: r.peak_shear,
             residual_shear: r.residual_shear,
@@ -336,7 +339,8 @@ pub struct rd_shear_options {
     pub normal_stresses: *const f64,
     /// Elements of normal_stresses, at least 1.
     pub normal_stress_count: usize,
-    /// Each run stops at this shear displacement [m].
+    /// Each run shears at least this far [m], and on to slip_multiple mu^J sigma_n / k_s^J where that is
+    /// longer (rd_shear_run.shear_displacement says how far it went).
     pub shear_displacement: f64,
     /// Velocity of the upper box [m/s], reached after a ramp.
     pub shear_velocity: f64,
@@ -357,6 +361,10 @@ pub struct rd_shear_options {
     /// `axial_strain` and the shear stress in `stress` (`step` starts again at each run).
     pub progress: rd_progress_fn,
     pub progress_user: *mut c_void,
+    /// How many times mu^J sigma_n / k_s^J, the displacement at which the joint's contacts slide, each run
+    /// shears at least, so that its residual lies past the elastic rise: 4 by default, 0 to stop at
+    /// shear_displacement.
+    pub slip_multiple: f64,
 }
 
 impl Versioned for rd_shear_options {}
@@ -380,6 +388,7 @@ fn shear_defaults() -> rd_shear_options {
         curve_user: std::ptr::null_mut(),
         progress: None,
         progress_user: std::ptr::null_mut(),
+        slip_multiple: d.slip_multiple,
     }
 }
 
@@ -487,6 +496,7 @@ pub extern "C" fn rd_test_direct_shear(
             record_every: o.record_every,
             rule: joint_rule(o.rule, "rule")?,
             joint_offset: o.joint_offset,
+            slip_multiple: o.slip_multiple,
         };
         let runs_out: Option<&mut [MaybeUninit<rd_shear_run>]> = if o.runs_out.is_null() {
             None

@@ -11,7 +11,7 @@ use super::{count_breaks, BreakCounts, Progress};
 use crate::contact::linear::LinearParams;
 use crate::contact::parallel_bond::BreakMode;
 use crate::contact::smooth_joint::JointParams;
-use crate::error::{positive, Error, Result};
+use crate::error::{non_negative, positive, Error, Result};
 use crate::fit::linear_fit;
 use crate::genesis::{Specimen, SpecimenShape};
 use crate::joint::{Joint, JointRule};
@@ -23,7 +23,7 @@ use crate::world::World;
 pub struct ShearOptions {
     /// Normal stresses, one test each; three or more give the friction angle.
     pub normal_stresses: Vec<f64>,
-    /// Shear displacement at which a test stops [m].
+    /// Shear displacement at which a test stops [m], at least: see `slip_multiple`.
     pub shear_displacement: f64,
     /// Velocity of the upper box [m/s].
     pub shear_velocity: f64,
@@ -33,6 +33,9 @@ pub struct ShearOptions {
     /// Height of the joint (and of the split between the box halves) above the specimen's mid-height [m]:
     /// an asymmetric test.
     pub joint_offset: f64,
+    /// Each run shears at least this many times `mu^J sigma_n / k_s^J` (see [`SLIP_MULTIPLE`], the default;
+    /// 0 stops at `shear_displacement`).
+    pub slip_multiple: f64,
 }
 
 impl Default for ShearOptions {
@@ -44,6 +47,7 @@ impl Default for ShearOptions {
             record_every: 100,
             rule: JointRule::Jsc,
             joint_offset: 0.0,
+            slip_multiple: SLIP_MULTIPLE,
         }
     }
 }
@@ -63,6 +67,7 @@ impl ShearOptions {
         positive("shear_velocity", self.shear_velocity)?;
         positive("record_every", self.record_every as f64)?;
         crate::error::finite("joint_offset", self.joint_offset)?;
+        non_negative("slip_multiple", self.slip_multiple)?;
         Ok(())
     }
 }
@@ -94,6 +99,8 @@ pub struct Crack {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShearRun {
     pub normal_stress: f64,
+    /// How far the run sheared: see [`run_displacement`].
+    pub shear_displacement: f64,
     pub curve: Vec<ShearPoint>,
     /// Initial slope of shear stress against shear displacement (secant to half the peak) [Pa/m].
     pub shear_stiffness: f64,
@@ -130,6 +137,20 @@ pub struct ShearResult {
     pub balls: usize,
     pub steps: u64,
     pub wall_s: f64,
+}
+
+/// By default a run shears at least this many times `mu^J sigma_n / k_s^J`, the displacement at which a joint's contact
+/// at the nominal normal stress and the joint's own shear stiffness starts to slide, so that the last fifth
+/// the residual is the mean of lies past the elastic rise. The joint's measured shear stiffness is lower than
+/// k_s^J (its contacts do not cover its area): 0.5-0.7 GPa/m from k_s^J = 0.78 GPa/m in 3D, as little as 0.3
+/// in 2D, and a 3 mm test at 3 MPa ended still rising (residual 0.37 sigma_n for mu^J = 0.51).
+pub const SLIP_MULTIPLE: f64 = 4.0;
+
+/// How far a run at `normal_stress` shears: the asked displacement, or `slip_multiple` times the slip
+/// displacement of the joint's contacts where that is longer.
+pub fn run_displacement(joint: &JointParams, normal_stress: f64, options: &ShearOptions) -> f64 {
+    let slip = joint.friction * normal_stress / joint.shear_stiffness;
+    options.shear_displacement.max(options.slip_multiple * slip)
 }
 
 /// The normal stress counts as reached when within this fraction, and the lid gets this many steps for it.
@@ -308,6 +329,7 @@ fn shear_run<S: Space>(
     let x0 = world.walls()[shear_box.upper[0]].point.get(0);
     let ramp = RAMP_CROSSINGS * super::wave_crossing_time(&world, hi.get(axis) - lo.get(axis));
     let shear_start = world.steps();
+    let total = run_displacement(joint, normal_stress, options);
     let mut curve = vec![];
     let mut peak: f64 = 0.0;
     loop {
@@ -353,7 +375,7 @@ fn shear_run<S: Space>(
             stress: point.shear_stress,
             peak,
         });
-        if displacement >= options.shear_displacement {
+        if displacement >= total {
             break;
         }
     }
@@ -368,12 +390,11 @@ fn shear_run<S: Space>(
     let b = world.balls();
     Ok(ShearRun {
         normal_stress,
+        shear_displacement: total,
         shear_stiffness: initial_slope(&curve),
         peak_shear: peak,
-        residual_shear: residual(&curve, options.shear_displacement, |p| p.shear_stress),
-        joint_residual_shear: residual(&curve, options.shear_displacement, |p| {
-            p.joint_shear_stress
-        }),
+        residual_shear: residual(&curve, total, |p| p.shear_stress),
+        joint_residual_shear: residual(&curve, total, |p| p.joint_shear_stress),
         breaks: count_breaks(&world, breaks_before),
         breaks_near_joint: cracks
             .iter()

@@ -388,7 +388,8 @@ impl<'a> Runner<'a> {
             TestKind::Closure | TestKind::Shear => p.micro.clone(),
         };
         let text = format!(
-            "v1|{:?}|{}|{:?}|{:?}|{}",
+            "v1|r{}|{:?}|{}|{:?}|{:?}|{}",
+            rockdem::RESULTS_REVISION,
             self.tier(p.confirm).spec(),
             t.name(),
             self.targets.tests,
