@@ -108,6 +108,22 @@ fn axis<S: Space>(k: usize) -> S::V {
 }
 
 impl<S: Space> Vessel<S> {
+    /// The mean stress, trace / DIM of the stress tensor, that normal stresses on the faces (in face order)
+    /// put on what the vessel holds: each face's stress weighted by its area times its distance from the
+    /// centre, the pyramid it spans (they sum to DIM times the volume). The plain mean over faces counted a
+    /// cylinder's 32 side facets 16 times over its two caps; this gives `(2 sigma_r + sigma_z) / 3`.
+    fn tensor_mean(&self, stresses: impl Iterator<Item = f64>) -> f64 {
+        let (sum, weight) =
+            self.faces
+                .iter()
+                .zip(stresses)
+                .fold((0.0, 0.0), |(sum, weight), (f, stress)| {
+                    let lever = -f.point.dot(f.normal) * f.area;
+                    (sum + stress * lever, weight + lever)
+                });
+        sum / weight
+    }
+
     pub fn new(shape: SpecimenShape) -> Result<Self> {
         let faces = match shape {
             SpecimenShape::Prism {
@@ -278,7 +294,8 @@ pub struct GenesisReport {
     pub porosity: f64,
     /// Mean ball-ball contacts per ball before release.
     pub coordination: f64,
-    /// Floaters that grew until held, and those removed because growing did not hold them.
+    /// Floaters that grew until held (not counting those removed after growing), and those removed because
+    /// growing did not hold them.
     pub floaters_grown: usize,
     pub floaters_removed: usize,
     /// Mean stress on the vessel when the bonds were installed.
@@ -625,11 +642,12 @@ fn settle<S: Space>(world: &mut World<S>) -> Result<()> {
 }
 
 fn mean_face_stress<S: Space>(w: &World<S>, vessel: &Vessel<S>) -> f64 {
-    let faces = vessel.faces.iter().zip(w.walls());
-    faces
-        .map(|(f, wall)| wall.normal_stress(f.area))
-        .sum::<f64>()
-        / vessel.faces.len() as f64
+    let stresses = vessel
+        .faces
+        .iter()
+        .zip(w.walls())
+        .map(|(f, wall)| wall.normal_stress(f.area));
+    vessel.tensor_mean(stresses)
 }
 
 /// P&C 2004's isotropic stress installation: the vessel stays put and all radii are scaled together until the
@@ -675,7 +693,7 @@ fn grow<S: Space>(world: &mut World<S>, ids: &[u64], factor: f64) -> Result<()> 
 
 /// Floaters (balls with fewer than three contacts) grow in small steps until they are held, as PFC's
 /// floater elimination does; growing keeps the porosity near its target where removing them would not. Those
-/// still loose after the last round are removed. Returns how many grew and how many went.
+/// still loose after the last round are removed. Returns how many grew and stayed, and how many went.
 fn eliminate_floaters<S: Space>(world: &mut World<S>) -> Result<(usize, usize)> {
     let floaters = |w: &World<S>| -> Vec<u64> {
         let counts = w.contacts_per_ball();
@@ -702,6 +720,7 @@ fn eliminate_floaters<S: Space>(world: &mut World<S>) -> Result<(usize, usize)> 
         }
         for id in loose {
             world.remove_ball(id)?;
+            grown.remove(&id);
             removed += 1;
         }
     }
@@ -720,4 +739,58 @@ fn release<S: Space>(world: &mut World<S>, m: &Material) -> Result<()> {
     world.set_settings(settings)?;
     world.cycle(200)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{D2, D3};
+
+    /// Axial faces at `sigma_z`, the others at `sigma_r`: the mean stress the vessel reads.
+    fn mean_of<S: Space>(shape: SpecimenShape, sigma_r: f64, sigma_z: f64) -> f64 {
+        let vessel = Vessel::<S>::new(shape).unwrap();
+        let axial = axis::<S>(S::DIM - 1);
+        let stresses: Vec<f64> = vessel
+            .faces
+            .iter()
+            .map(|f| {
+                if f.normal.dot(axial).abs() > 0.5 {
+                    sigma_z
+                } else {
+                    sigma_r
+                }
+            })
+            .collect();
+        vessel.tensor_mean(stresses.into_iter())
+    }
+
+    #[test]
+    fn the_vessels_mean_stress_is_the_tensors_whatever_the_facet_count() {
+        let cylinder = SpecimenShape::Cylinder {
+            diameter: 0.05,
+            height: 0.1,
+        };
+        let mean = mean_of::<D3>(cylinder, 1.0, 4.0);
+        assert!(
+            (mean - 2.0).abs() < 1e-12,
+            "cylinder: {mean}, (2 sigma_r + sigma_z) / 3 = 2"
+        );
+        let prism = SpecimenShape::Prism {
+            width: 0.05,
+            depth: 0.03,
+            height: 0.1,
+        };
+        let mean = mean_of::<D3>(prism, 1.0, 4.0);
+        assert!((mean - 2.0).abs() < 1e-12, "prism: {mean}");
+        let rectangle = SpecimenShape::Prism {
+            width: 0.05,
+            depth: 1.0,
+            height: 0.1,
+        };
+        let mean = mean_of::<D2>(rectangle, 1.0, 4.0);
+        assert!(
+            (mean - 2.5).abs() < 1e-12,
+            "rectangle: {mean}, (sigma_x + sigma_y) / 2 = 2.5"
+        );
+    }
 }

@@ -204,6 +204,9 @@ pub fn check_fit_stresses(field: &str, stresses: &[f64]) -> Result<()> {
 pub const MIN_FIT_STRESSES: usize = 3;
 
 /// The cross-section a platen loads, as a lab would compute it from the nominal size (2D: per unit thickness).
+/// A cylinder's is the circle of its diameter, though genesis packs it in the circumscribed 32-gon, whose area
+/// is 0.32% larger: its stresses (UCS, E) read that much above the mean over the packed section, as a lab's
+/// nominal diameter would make them.
 pub fn cross_section(shape: SpecimenShape, dim: usize) -> f64 {
     match shape {
         SpecimenShape::Cylinder { diameter, .. } => {
