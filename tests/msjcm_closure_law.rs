@@ -21,6 +21,11 @@ const SPEED: f64 = 0.1;
 
 /// Two balls touching across a joint through the contact point, both moved only by their prescribed velocity.
 fn pair<S: Space>(params: JointParams, dt: f64) -> World<S> {
+    pair_apart(params, dt, S::V::zero())
+}
+
+/// As [`pair`], the upper ball moved by `offset` (along the joint: apart).
+fn pair_apart<S: Space>(params: JointParams, dt: f64, offset: S::V) -> World<S> {
     let up = unit::<S::V>(S::DIM - 1);
     let settings = Settings::<S> {
         fixed_dt: Some(dt),
@@ -29,7 +34,7 @@ fn pair<S: Space>(params: JointParams, dt: f64) -> World<S> {
     let mut w = World::<S>::new(settings).unwrap();
     let a = w.add_ball(BallSpec::new(S::V::zero(), R, 2650.0)).unwrap();
     let b = w
-        .add_ball(BallSpec::new(up * (2.0 * R), R, 2650.0))
+        .add_ball(BallSpec::new(up * (2.0 * R) + offset, R, 2650.0))
         .unwrap();
     for id in [a, b] {
         w.set_fixity(id, Fixity::ALL).unwrap();
@@ -308,24 +313,8 @@ fn overflowing_closure_is_an_error_and_keeps_the_state() {
 fn loose_ball_enters_the_joint_unloaded<S: Space>() {
     let (up, across) = (unit::<S::V>(S::DIM - 1), unit::<S::V>(0));
     let dt = 1e-7;
-    let settings = Settings::<S> {
-        fixed_dt: Some(dt),
-        ..Settings::default()
-    };
-    let mut w = World::<S>::new(settings).unwrap();
-    let a = w.add_ball(BallSpec::new(S::V::zero(), R, 2650.0)).unwrap();
-    let b = w
-        .add_ball(BallSpec::new(
-            up * (2.0 * R) + across * (3.0 * R),
-            R,
-            2650.0,
-        ))
-        .unwrap();
-    for id in [a, b] {
-        w.set_fixity(id, Fixity::ALL).unwrap();
-    }
-    w.add_joint(Joint::new(up * R, up, None, msjcm(ClosureUpdate::Exact)).unwrap())
-        .unwrap();
+    let mut w = pair_apart::<S>(msjcm(ClosureUpdate::Exact), dt, across * (3.0 * R));
+    let a = w.balls().id[0];
     let rise = 0.4e-3;
     assert!(closure_stress(rise, KN_MIN, B) > 1e10);
     // Up by `rise`, then across until the balls touch, then 0.02 mm closer along the joint's normal.
