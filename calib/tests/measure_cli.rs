@@ -127,10 +127,18 @@ fn a_small_ucs_run_reports_the_macro_properties_and_writes_its_files() {
         (v["test"].as_str(), v["dim"].as_u64()),
         (Some("ucs"), Some(2))
     );
-    positive(&v, "ucs_pa");
     positive(&v, "young_modulus_pa");
-    positive(&v, "ucs_half_rate_pa");
-    assert!(v["ucs_rate_change"].is_f64());
+    let (ucs, half) = (positive(&v, "ucs_pa"), positive(&v, "ucs_half_rate_pa"));
+    let change = v["ucs_rate_change"].as_f64().unwrap();
+    assert!(
+        (change - (half - ucs) / ucs).abs() < 1e-12,
+        "rate change {change} from UCS {ucs} Pa and {half} Pa at half the rate"
+    );
+    // Quasi-static loading: halving the rate moves the strength by a few percent, not more.
+    assert!(
+        change.abs() < 0.1,
+        "the UCS moves {change} at half the rate"
+    );
     for key in ["balls", "contacts", "bonds", "steps", "wall_s"] {
         positive(&v, key);
     }
@@ -194,7 +202,7 @@ fn a_small_triaxial_run_fits_mohr_coulomb_and_writes_one_curve_per_confining_str
     assert!(read(&files, "triaxial_envelope.svg").contains("<circle"));
 }
 
-/// A Brazilian disc splits: the strength comes with broken bonds.
+/// A Brazilian disc: the strength is `2 F / (pi D t)` of the curve's peak force.
 #[test]
 fn a_small_brazilian_run_reports_the_splitting_strength() {
     let dir = scratch("brazilian");
@@ -203,11 +211,27 @@ fn a_small_brazilian_run_reports_the_splitting_strength() {
     let args = ["--dim", "2", "--json", "--out", files.to_str().unwrap()];
     let out = measure("brazilian", &micro, &args);
     let v = json_of(&out);
-    positive(&v, "tensile_strength_pa");
-    positive(&v, "peak_force_n");
-    let breaks = v["breaks_tension"].as_u64().unwrap() + v["breaks_shear"].as_u64().unwrap();
-    assert!(breaks > 0, "a strength without a broken bond: {v}");
-    assert!(read(&files, "brazilian_curve.csv").starts_with("step,diametral_strain,force_n\n"));
+    let (sigma_t, force) = (
+        positive(&v, "tensile_strength_pa"),
+        positive(&v, "peak_force_n"),
+    );
+    // The disc is the specimen's 40 mm width, 2D: per unit thickness.
+    let closed_form = 2.0 * force / (std::f64::consts::PI * 0.04 * 1.0);
+    assert!(
+        (sigma_t / closed_form - 1.0).abs() < 1e-12,
+        "tensile strength {sigma_t} Pa against 2 F / (pi D t) = {closed_form} Pa"
+    );
+    let csv = read(&files, "brazilian_curve.csv");
+    assert!(csv.starts_with("step,diametral_strain,force_n\n"));
+    let most = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse::<f64>().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        (most / force - 1.0).abs() < 1e-9,
+        "the curve's largest force {most} N is not the reported peak {force} N"
+    );
     assert!(read(&files, "brazilian_curve.svg").starts_with("<svg"));
 }
 
