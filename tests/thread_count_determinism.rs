@@ -4,12 +4,14 @@
 //!
 //! The scene: a few thousand balls of random radii on a jittered lattice in a box of walls, under gravity and
 //! shaken by small random velocities, with parallel bonds between near neighbours whose strengths are low enough
-//! that some break. More balls than two grains of the parallel loops (512), so the loops really split.
+//! that some break. More balls than two grains of the parallel loops (512), so the loops really split. The same
+//! scene once more with an MSJCM joint across its middle under Joint Sides Checking: smooth-joint contacts
+//! forming and parting as the balls are shaken, and each joint's mean contact stress summed every step.
 
 use rockdem::rng::Rng;
 use rockdem::{
-    BallSpec, BondBreak, BondParams, BreakMode, LinearParams, Settings, Space, Strength, Vector,
-    Wall, World, D2, D3,
+    BallSpec, BondBreak, BondParams, BreakMode, Joint, JointParams, JointRule, LinearParams,
+    Settings, Space, Strength, Vector, Wall, World, D2, D3,
 };
 
 const R: f64 = 0.01;
@@ -71,6 +73,19 @@ fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
     w
 }
 
+/// The scene cut at mid-height by an MSJCM joint with Table 2's B^J, stiffening from 32 kPa, below the
+/// stresses of the shaking.
+fn jointed_scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
+    let mut w = scene::<S>(per_axis, threads);
+    let d = S::DIM;
+    let mid = unit::<S>(d - 1) * (0.5 * per_axis[d - 1] as f64 * 2.02 * R);
+    w.set_joint_rule(JointRule::Jsc).unwrap();
+    let params = JointParams::new(1e9, 31e3, 4e8, 0.5);
+    w.add_joint(Joint::new(mid, unit::<S>(d - 1), None, params).unwrap())
+        .unwrap();
+    w
+}
+
 fn bits<S: Space>(v: &[S::V]) -> Vec<u64> {
     v.iter()
         .flat_map(|x| (0..S::V::LEN).map(move |k| x.get(k).to_bits()))
@@ -95,10 +110,14 @@ fn break_bits<S: Space>(b: &BondBreak<S>) -> (u64, u64, Vec<u64>, u8, (u64, u64)
     )
 }
 
-fn identical_on_one_two_and_four_threads<S: Space>(per_axis: &[usize]) {
-    let mut one = scene::<S>(per_axis, 1);
-    let mut two = scene::<S>(per_axis, 2);
-    let mut four = scene::<S>(per_axis, 4);
+fn identical_on_one_two_and_four_threads<S: Space>(
+    per_axis: &[usize],
+    scene: fn(&[usize], usize) -> World<S>,
+) {
+    let mut one = scene(per_axis, 1);
+    let mut two = scene(per_axis, 2);
+    let mut four = scene(per_axis, 4);
+    let joints_at_start = one.joint_contact_count();
     let n = one.balls().len();
     assert!(n > 2 * 512, "{n} balls do not split the parallel loops");
     let bonds = one.bond_count();
@@ -147,6 +166,17 @@ fn identical_on_one_two_and_four_threads<S: Space>(per_axis: &[usize]) {
         "{} of {bonds} bonds broke: the scene does not exercise breaking",
         one.breaks().len()
     );
+    if joints_at_start > 0 {
+        println!(
+            "  {joints_at_start} smooth-joint contacts at installation, {} at the end",
+            one.joint_contact_count()
+        );
+        assert_ne!(
+            one.joint_contact_count(),
+            joints_at_start,
+            "no smooth-joint contact formed or parted"
+        );
+    }
     assert_identical(&one, &two);
     assert_identical(&one, &four);
 }
@@ -177,14 +207,25 @@ fn assert_identical<S: Space>(one: &World<S>, two: &World<S>) {
     }
     assert_eq!(one.contact_count(), two.contact_count());
     assert_eq!(one.bond_count(), two.bond_count());
+    assert_eq!(one.joint_contact_count(), two.joint_contact_count());
 }
 
 #[test]
 fn one_two_and_four_threads_agree_bitwise_in_2d() {
-    identical_on_one_two_and_four_threads::<D2>(&[80, 50]);
+    identical_on_one_two_and_four_threads::<D2>(&[80, 50], scene);
 }
 
 #[test]
 fn one_two_and_four_threads_agree_bitwise_in_3d() {
-    identical_on_one_two_and_four_threads::<D3>(&[15, 14, 13]);
+    identical_on_one_two_and_four_threads::<D3>(&[15, 14, 13], scene);
+}
+
+#[test]
+fn one_two_and_four_threads_agree_bitwise_across_a_joint_in_2d() {
+    identical_on_one_two_and_four_threads::<D2>(&[80, 50], jointed_scene);
+}
+
+#[test]
+fn one_two_and_four_threads_agree_bitwise_across_a_joint_in_3d() {
+    identical_on_one_two_and_four_threads::<D3>(&[15, 14, 13], jointed_scene);
 }
