@@ -161,7 +161,7 @@ fn jsc_slides_where_the_regular_rule_interlocks_off_centre() {
 }
 
 #[test]
-#[ignore = "figure 6 at full size, about 10 minutes; fails today: past D_min the regular rule averages only 1.05x JSC (0.541 against 0.514 MPa over 1-3 mm), its rise spent by 2 mm as the bonds along the joint break"]
+#[ignore = "figure 6 at full size, about 10 minutes; fails today: the regular rule peaks at 0.86 MPa by 1.3 mm, then its 130 bond breaks along the joint free the interlock and it falls to 0.25-0.45 MPa, about 0.8x JSC over 1-3 mm (the same set-up through calibrate measure, docs/figures/fig6_result.json)"]
 fn figure6_full_size() {
     let specimen = figure6_specimen(0.1, 0.05, 1);
     compare(&specimen, 0.0, 3e-3);
