@@ -239,21 +239,9 @@ impl<'r> Search<'r> {
     }
 
     fn note_history(&mut self, stage: &Stage, o: &Outcome, bias: &[f64], confirm: bool) {
-        let errors: BTreeMap<TargetKind, f64> = stage
-            .targets
-            .iter()
-            .zip(bias)
-            .filter_map(|(t, b)| {
-                let scale = if confirm { 1.0 } else { *b };
-                o.values
-                    .get(&t.kind)
-                    .map(|v| (t.kind, (v * scale - t.value) / t.value))
-            })
-            .collect();
-        // A failed test measured nothing: an empty set of errors would read as a perfect point.
-        if errors.len() < stage.targets.len() {
+        let Some(errors) = point_errors(&stage.targets, &o.values, bias, confirm) else {
             return;
-        }
+        };
         self.history.push(HistoryPoint {
             spent_s: self.runner.spent_s(),
             stage: stage.kind,
@@ -699,9 +687,56 @@ fn identifiability(matrix: &[Vec<f64>], n: usize) -> (Vec<f64>, Vec<bool>) {
     (values, determined)
 }
 
+/// The relative error of each target at one evaluation (an explore value corrected by its tier's bias), or
+/// nothing when a target went unmeasured: a failed test's empty set of errors would read as a perfect point.
+fn point_errors(
+    targets: &[&Target],
+    values: &BTreeMap<TargetKind, f64>,
+    bias: &[f64],
+    confirm: bool,
+) -> Option<BTreeMap<TargetKind, f64>> {
+    targets
+        .iter()
+        .zip(bias)
+        .map(|(t, b)| {
+            let scale = if confirm { 1.0 } else { *b };
+            let v = values.get(&t.kind)?;
+            Some((t.kind, (v * scale - t.value) / t.value))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_point_with_an_unmeasured_target_has_no_errors() {
+        let target = |kind, value| Target {
+            kind,
+            value,
+            tolerance: 0.05,
+            weight: 1.0,
+        };
+        let (e, ucs) = (
+            target(TargetKind::YoungModulus, 1e9),
+            target(TargetKind::Ucs, 5e6),
+        );
+        let targets = [&e, &ucs];
+        let mut values = BTreeMap::from([(TargetKind::YoungModulus, 1.1e9)]);
+        assert_eq!(point_errors(&targets, &values, &[1.0, 1.0], true), None);
+        assert_eq!(
+            point_errors(&targets, &BTreeMap::new(), &[1.0, 1.0], true),
+            None
+        );
+        values.insert(TargetKind::Ucs, 4e6);
+        let errors = point_errors(&targets, &values, &[2.0, 1.0], false).unwrap();
+        // Explore values are scaled by the tier's bias; confirmed ones are not.
+        assert!((errors[&TargetKind::YoungModulus] - 1.2).abs() < 1e-12);
+        assert!((errors[&TargetKind::Ucs] + 0.2).abs() < 1e-12);
+        let confirmed = point_errors(&targets, &values, &[2.0, 1.0], true).unwrap();
+        assert!((confirmed[&TargetKind::YoungModulus] - 0.1).abs() < 1e-12);
+    }
 
     fn sensitivity(matrix: Vec<Vec<f64>>, at: Vec<f64>, errors: Vec<f64>) -> Sensitivity {
         let n = at.len();
