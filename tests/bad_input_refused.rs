@@ -419,3 +419,231 @@ fn a_huge_extent_is_refused_in_2d() {
 fn a_huge_extent_is_refused_in_3d() {
     huge_extent_refused::<D3>();
 }
+
+/// Each bond parameter out of range is refused by `set_bond_params` naming it, and the world keeps the bond
+/// parameters it had: a bond can still be installed afterwards.
+#[test]
+fn bad_bond_params_are_refused_naming_the_field() {
+    use rockdem::{BondParams, Strength};
+    let good = BondParams {
+        modulus: 1e8,
+        stiffness_ratio: 2.5,
+        radius_multiplier: 1.0,
+        tensile: Strength::exact(1e6),
+        cohesion: Strength::exact(2e6),
+        friction_angle: 0.3,
+    };
+    let cases: [(&str, BondParams, &str); 10] = [
+        (
+            "zero modulus",
+            BondParams {
+                modulus: 0.0,
+                ..good
+            },
+            "bond.modulus",
+        ),
+        (
+            "NaN modulus",
+            BondParams {
+                modulus: f64::NAN,
+                ..good
+            },
+            "bond.modulus",
+        ),
+        (
+            "negative stiffness ratio",
+            BondParams {
+                stiffness_ratio: -1.0,
+                ..good
+            },
+            "bond.stiffness_ratio",
+        ),
+        (
+            "zero radius multiplier",
+            BondParams {
+                radius_multiplier: 0.0,
+                ..good
+            },
+            "bond.radius_multiplier",
+        ),
+        (
+            "zero tensile mean",
+            BondParams {
+                tensile: Strength::exact(0.0),
+                ..good
+            },
+            "bond.tensile.mean",
+        ),
+        (
+            "negative tensile std",
+            BondParams {
+                tensile: Strength {
+                    mean: 1e6,
+                    std: -1.0,
+                },
+                ..good
+            },
+            "bond.tensile.std",
+        ),
+        (
+            "infinite cohesion",
+            BondParams {
+                cohesion: Strength::exact(f64::INFINITY),
+                ..good
+            },
+            "bond.cohesion.mean",
+        ),
+        (
+            "negative friction angle",
+            BondParams {
+                friction_angle: -0.1,
+                ..good
+            },
+            "bond.friction_angle",
+        ),
+        (
+            "friction angle of 90 deg",
+            BondParams {
+                friction_angle: std::f64::consts::FRAC_PI_2,
+                ..good
+            },
+            "bond.friction_angle",
+        ),
+        (
+            "friction angle in degrees",
+            BondParams {
+                friction_angle: 30.0,
+                ..good
+            },
+            "bond.friction_angle",
+        ),
+    ];
+    let mut w = World::<D2>::new(Settings::default()).unwrap();
+    w.set_bond_params(good, 1).unwrap();
+    for (what, params, field) in cases {
+        assert_field(what, w.set_bond_params(params, 1), field);
+    }
+    let a = w
+        .add_ball(BallSpec::new(unit::<D2>(0) * 0.0, 0.01, 2650.0))
+        .unwrap();
+    let b = w
+        .add_ball(BallSpec::new(unit::<D2>(0) * 0.02, 0.01, 2650.0))
+        .unwrap();
+    w.add_bond(a, b).unwrap();
+    assert_eq!(
+        w.bond_count(),
+        1,
+        "the refused calls left no bond parameters to bond with"
+    );
+}
+
+/// The loading options of the compression tests, each refused naming its field.
+#[test]
+fn bad_loading_options_are_refused_naming_the_field() {
+    use rockdem::lab::LoadingOptions;
+    let good = LoadingOptions::default();
+    good.validate().unwrap();
+    for (what, options, field) in [
+        (
+            "zero strain rate",
+            LoadingOptions {
+                strain_rate: 0.0,
+                ..good
+            },
+            "loading.strain_rate",
+        ),
+        (
+            "NaN strain rate",
+            LoadingOptions {
+                strain_rate: f64::NAN,
+                ..good
+            },
+            "loading.strain_rate",
+        ),
+        (
+            "negative max strain",
+            LoadingOptions {
+                max_strain: -0.01,
+                ..good
+            },
+            "loading.max_strain",
+        ),
+        (
+            "no steps between points",
+            LoadingOptions {
+                record_every: 0,
+                ..good
+            },
+            "loading.record_every",
+        ),
+        (
+            "stop fraction 1",
+            LoadingOptions {
+                stop_fraction: 1.0,
+                ..good
+            },
+            "loading.stop_fraction",
+        ),
+        (
+            "negative stop fraction",
+            LoadingOptions {
+                stop_fraction: -0.1,
+                ..good
+            },
+            "loading.stop_fraction",
+        ),
+        (
+            "NaN stop fraction",
+            LoadingOptions {
+                stop_fraction: f64::NAN,
+                ..good
+            },
+            "loading.stop_fraction",
+        ),
+    ] {
+        assert_field(what, options.validate(), field);
+    }
+}
+
+/// A servo asked for a negative stress, a zero area or no speed is refused naming the field, and the wall
+/// keeps the motion it had.
+#[test]
+fn bad_servo_settings_are_refused_naming_the_field() {
+    let mut w = World::<D3>::new(Settings::default()).unwrap();
+    let contact = LinearParams::new(1e8, 1.0, 0.5);
+    let k = w.add_wall(Wall::new(<D3 as Space>::V::zero(), unit::<D3>(2), contact).unwrap());
+    // A ball well clear of the wall gives the step its timestep.
+    w.add_ball(BallSpec::new(unit::<D3>(2) * 1.0, 0.01, 2650.0))
+        .unwrap();
+    let v = unit::<D3>(2) * -0.01;
+    w.set_wall_velocity(k, v).unwrap();
+    for (what, (stress, area, speed), field) in [
+        (
+            "negative target stress",
+            (-1e5, 1e-2, 0.1),
+            "wall.servo.target_stress",
+        ),
+        (
+            "NaN target stress",
+            (f64::NAN, 1e-2, 0.1),
+            "wall.servo.target_stress",
+        ),
+        ("zero area", (1e5, 0.0, 0.1), "wall.servo.area"),
+        (
+            "infinite area",
+            (1e5, f64::INFINITY, 0.1),
+            "wall.servo.area",
+        ),
+        ("zero speed", (1e5, 1e-2, 0.0), "wall.servo.max_speed"),
+    ] {
+        assert_field(what, w.set_wall_servo(k, stress, area, speed), field);
+    }
+    // Still driven, not servo-controlled: a step moves it by its velocity.
+    let before = w.walls()[k].point;
+    w.cycle(1).unwrap();
+    let moved = w.walls()[k].point - before;
+    assert!(
+        (moved.get(2) / (v.get(2) * w.time()) - 1.0).abs() < 1e-12,
+        "the wall moved {moved:?}"
+    );
+}
