@@ -940,9 +940,12 @@ impl<S: Space> World<S> {
                     .map(|w| w.velocity.norm())
                     .fold(0.0, f64::max);
                 // No ball may cross more than a quarter of the skin in one step, or it could reach a contact
-                // the neighbour list does not hold yet.
-                let travel =
-                    0.25 * self.skin / self.max_speed.max(wall_speed).max(f64::MIN_POSITIVE);
+                // the neighbour list does not hold yet; without balls there is nothing to reach (and no skin).
+                let travel = if self.balls.is_empty() {
+                    f64::INFINITY
+                } else {
+                    0.25 * self.skin / self.max_speed.max(wall_speed).max(f64::MIN_POSITIVE)
+                };
                 (self.settings.safety * critical)
                     .min(self.settings.max_dt)
                     .min(travel)
@@ -1370,6 +1373,19 @@ fn law_of_motion<S: Space>(
 mod tests {
     use super::*;
     use crate::space::{Vec3, D3};
+
+    /// A world of walls only steps at the largest timestep, its walls moving: it used to stop with "timestep
+    /// 0 s is below the floor", the travel limit taken over a skin of no balls.
+    #[test]
+    fn a_world_without_balls_steps_its_walls() {
+        let mut w = World::<D3>::new(Settings::default()).unwrap();
+        let wall = Wall::new(Vec3([0.0; 3]), Vec3([0.0, 0.0, 1.0]), w.settings().linear).unwrap();
+        let k = w.add_wall(wall);
+        w.set_wall_velocity(k, Vec3([0.0, 0.0, 0.5])).unwrap();
+        w.cycle(4).unwrap();
+        assert_eq!(w.time(), 4.0 * w.settings().max_dt);
+        assert!((w.walls()[k].point.0[2] - 0.5 * w.time()).abs() < 1e-15);
+    }
 
     /// A step that panics (a bug, which the C ABI catches) undoes itself like a failed one: the wall that had
     /// moved goes back, and the world keeps its own thread pool (it used to be left on rayon's global one).

@@ -612,9 +612,6 @@ fn bad_servo_settings_are_refused_naming_the_field() {
     let mut w = World::<D3>::new(Settings::default()).unwrap();
     let contact = LinearParams::new(1e8, 1.0, 0.5);
     let k = w.add_wall(Wall::new(<D3 as Space>::V::zero(), unit::<D3>(2), contact).unwrap());
-    // A ball well clear of the wall gives the step its timestep.
-    w.add_ball(BallSpec::new(unit::<D3>(2) * 1.0, 0.01, 2650.0))
-        .unwrap();
     let v = unit::<D3>(2) * -0.01;
     w.set_wall_velocity(k, v).unwrap();
     for (what, (stress, area, speed), field) in [
