@@ -337,7 +337,8 @@ pub struct ShearRuleOutput {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ShearRunOutput {
     pub normal_stress_pa: f64,
-    /// How far the run sheared: the asked displacement, or 4 mu^J sigma_n / k_s^J where that is longer.
+    /// How far the run sheared: the asked displacement, or `SLIP_MULTIPLE` mu^J sigma_n / k_s^J where that is
+    /// longer (see [`rockdem::lab::shear::run_displacement`]).
     pub shear_displacement_m: f64,
     pub shear_stiffness_pa_per_m: f64,
     pub peak_shear_pa: f64,

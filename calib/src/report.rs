@@ -348,8 +348,9 @@ fn shear_rows(s: &ShearOutput) -> String {
     text += &row(
         "shear",
         format!(
-            "to {} mm at least (further where 4 mu^J sigma_n / k_s^J is) at {} m/s",
+            "to {} mm at least (further where {} mu^J sigma_n / k_s^J is) at {} m/s",
             1e3 * s.shear_displacement_m,
+            rockdem::lab::shear::SLIP_MULTIPLE,
             s.shear_velocity_m_per_s
         ),
     );

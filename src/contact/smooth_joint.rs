@@ -210,7 +210,8 @@ impl<S: Space> super::Sided for SmoothJointState<S> {
     }
 }
 
-/// The pass's view of the joints, by joint index: parameters and each ball's position at installation (NaN for a ball added since), from which a new contact's closure and slip follow.
+/// The pass's view of the joints, by joint index: parameters and each ball's position at installation (NaN
+/// for a ball added since), from which a new contact's closure and slip follow.
 pub struct JointPairs<'a, S: Space> {
     pub params: &'a [JointParams],
     pub rest_positions: &'a [Vec<S::V>],
@@ -219,8 +220,8 @@ pub struct JointPairs<'a, S: Space> {
 }
 
 /// A contact that starts (or touches again) carries at most this many times its joint's mean contact stress
-/// (its closure at most that stress's plus its own closing in the step). The approach since installation it starts from is the joint's closure only for balls that moved with their
-/// block; a ball that came loose (broken bonds at the box's edges) has none, and under the MSJCM's exponential
+/// (its closure at most that stress's plus its own closing in the step). The approach since installation it
+/// starts from is the joint's closure only for balls that moved with their block; a ball that came loose (broken bonds at the box's edges) has none, and under the MSJCM's exponential
 /// law a few tenths of a millimetre of it is a stress of 1e10 Pa, whose energy flung balls apart at a km/s
 /// (the 3D shear box of the Table 1 calibration blew up so). `e^2` keeps a contact from starting more than two
 /// e-folds of the law above the mean, far above where the force chains of a packing end.

@@ -139,9 +139,9 @@ pub struct ShearResult {
     pub wall_s: f64,
 }
 
-/// By default a run shears at least this many times `mu^J sigma_n / k_s^J`, the displacement at which a joint's contact
-/// at the nominal normal stress and the joint's own shear stiffness starts to slide, so that the last fifth
-/// the residual is the mean of lies past the elastic rise. The joint's measured shear stiffness is lower than
+/// By default a run shears at least this many times `mu^J sigma_n / k_s^J`, the displacement at which a
+/// joint's contact at the nominal normal stress and the joint's own shear stiffness starts to slide, so that
+/// the last fifth the residual is the mean of lies past the elastic rise. The joint's measured shear stiffness is lower than
 /// k_s^J (its contacts do not cover its area): 0.5-0.7 GPa/m from k_s^J = 0.78 GPa/m in 3D, as little as 0.3
 /// in 2D, and a 3 mm test at 3 MPa ended still rising (residual 0.37 sigma_n for mu^J = 0.51).
 pub const SLIP_MULTIPLE: f64 = 4.0;
