@@ -58,8 +58,19 @@ int main(int argc, char **argv) {
                                  densities.data(), ids.data()),
               "rd_world_add_balls");
         check(rd_world_set_fixed_timestep(world.get(), dt), "rd_world_set_fixed_timestep");
-        std::vector<double> mass(balls), forces(balls * dim), x(balls * dim);
-        check(rd_world_get_masses(world.get(), mass.data(), mass.size()), "rd_world_get_masses");
+        // Each sphere's mass by hand, rho 4/3 pi r^3: the motion is checked against it, and the library's
+        // own masses must agree with it.
+        std::vector<double> mass(balls), reported(balls), forces(balls * dim), x(balls * dim);
+        check(rd_world_get_masses(world.get(), reported.data(), reported.size()),
+              "rd_world_get_masses");
+        for (std::size_t i = 0; i < balls; ++i) {
+            mass[i] = densities[i] * 4.0 / 3.0 * std::acos(-1.0) * radii[i] * radii[i] * radii[i];
+            if (std::fabs(reported[i] - mass[i]) > 1e-12 * mass[i]) {
+                std::fprintf(stderr, "coupling: ball %zu has mass %.17g, by hand %.17g\n", i,
+                             reported[i], mass[i]);
+                return 1;
+            }
+        }
 
         for (std::size_t step = 0; step < steps; ++step) {
             check(rd_world_get_positions(world.get(), x.data(), x.size()), "rd_world_get_positions");

@@ -21,7 +21,14 @@ fn axis<S: Space>(k: usize) -> S::V {
 }
 
 fn closed_form<S: Space>() -> f64 {
-    let section = S::bond_section(R);
+    // The bond's section by hand (lambda 1, so Rbar = R): a strip 2R deep of unit thickness (2D) or a disc of
+    // radius R (3D).
+    let (area, inertia) = if S::DIM == 2 {
+        (2.0 * R, (2.0 * R).powi(3) / 12.0)
+    } else {
+        let pi = std::f64::consts::PI;
+        (pi * R * R, pi * R.powi(4) / 4.0)
+    };
     let kn = MODULUS / (2.0 * R);
     let ks = kn / KAPPA;
     let a = 2.0 * R + GAP;
@@ -30,8 +37,8 @@ fn closed_form<S: Space>() -> f64 {
     for j in 1..=bonds {
         let moment = LOAD * a * ((bonds - j) as f64 + 0.5);
         let previous = theta;
-        theta += moment / (kn * section.inertia);
-        tip += LOAD / (ks * section.area) + 0.5 * a * (previous + theta);
+        theta += moment / (kn * inertia);
+        tip += LOAD / (ks * area) + 0.5 * a * (previous + theta);
     }
     tip
 }

@@ -22,9 +22,17 @@ fn impact<S: Space>(zeta: f64) -> Impact {
     let (r, rho, v0, modulus) = (0.01, 2650.0, V0, 1e8);
     let mut linear = LinearParams::new(modulus, 1.0, 0.0);
     linear.normal_damping = zeta;
-    let probe = linear.law::<S>(r, 2.0 * r, 1.0);
-    let mass = rho * S::ball_volume(r);
-    let omega0 = (probe.kn / (0.5 * mass)).sqrt();
+    // By hand, not from the library: the deformability method's k_n = E A / L with L = 2r and A = 2r (2D, unit
+    // thickness) or pi r^2 (3D); a disk of unit thickness or a sphere of density rho.
+    let pi = std::f64::consts::PI;
+    let (area, volume) = if S::DIM == 2 {
+        (2.0 * r, pi * r * r)
+    } else {
+        (pi * r * r, 4.0 / 3.0 * pi * r.powi(3))
+    };
+    let kn = modulus * area / (2.0 * r);
+    let mass = rho * volume;
+    let omega0 = (kn / (0.5 * mass)).sqrt();
     let settings = Settings::<S> {
         linear,
         fixed_dt: Some(1e-3 / omega0),
