@@ -352,7 +352,7 @@ fn settled_rotation<S: Space>(w: &mut World<S>, b: u64, axis: S::A, c: f64) -> S
     let mut theta = S::A::zero();
     for _ in 0..4 * RAMP {
         w.cycle(1).unwrap();
-        theta = theta + w.balls().spin[i] * w.timestep();
+        theta += w.balls().spin[i] * w.timestep();
     }
     assert!(w.breaks().is_empty());
     theta

@@ -3,7 +3,7 @@
 //! the loading is quasi-static, and a seed fixes the result.
 
 use rockdem::genesis::{bond, generate, pack, GenesisOptions, Material, Specimen, SpecimenShape};
-use rockdem::lab::{brazilian, triaxial, uniaxial, LoadingOptions, UniaxialResult};
+use rockdem::lab::{brazilian, triaxial, triaxial_run, uniaxial, LoadingOptions, UniaxialResult};
 use rockdem::micro::MicroParams;
 use rockdem::{Vec2, Vector, D2};
 
@@ -193,21 +193,83 @@ fn halving_the_strain_rate_changes_ucs_by_less_than_two_percent() {
     assert!(b.steps > a.steps);
 }
 
+/// The least-squares line through `(x, y)` and its coefficient of determination, by hand.
+fn line_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let residual: f64 = x
+        .iter()
+        .zip(y)
+        .map(|(a, b)| (b - intercept - slope * a).powi(2))
+        .sum();
+    let total: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
+    (intercept, slope, 1.0 - residual / total)
+}
+
+/// Biaxial runs at three confining stresses: the lateral walls hold each confining stress up to the peak (within
+/// 0.5% on average; within 5% at the peak itself, where the bonds breaking around it kick the walls for a
+/// moment), the peaks rise, and friction angle, cohesion and R^2
+/// are the Mohr-Coulomb line through the peaks, `sigma_1 = C0 + q sigma_3`, `sin phi = (q - 1) / (q + 1)`,
+/// `c = C0 (1 - sin phi) / (2 cos phi)`, computed here from the peaks.
 #[test]
-fn biaxial_peaks_rise_with_confinement_and_give_a_friction_angle() {
+fn biaxial_walls_hold_the_confinement_and_the_fit_is_the_mohr_coulomb_line() {
     let s = specimen(&table2(), 0.04);
-    let r = triaxial(
-        &s,
-        &[0.5e6, 1e6, 2e6],
-        &LoadingOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap();
+    let confining = [0.5e6, 1e6, 2e6];
+    let r = triaxial(&s, &confining, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    for run in &r.runs {
+        let l = run.lateral_stress;
+        println!(
+            "confining {:.2e} Pa, peak {:.4e} Pa: lateral walls carried {:.5e} Pa on average up to the peak, \
+             {:.4e} to {:.4e} Pa at the peak, {:.4e} to {:.4e} Pa at any point",
+            run.confining, run.peak, l.mean, l.at_peak.0, l.at_peak.1, l.min, l.max
+        );
+        assert!(
+            (l.mean / run.confining - 1.0).abs() < 0.005,
+            "confinement {} Pa held as {} Pa on average",
+            run.confining,
+            l.mean
+        );
+        assert!(
+            l.at_peak.0 > 0.95 * run.confining && l.at_peak.1 < 1.05 * run.confining,
+            "confinement {} Pa held as {:?} at the peak",
+            run.confining,
+            l.at_peak
+        );
+    }
     let peaks: Vec<f64> = r.runs.iter().map(|x| x.peak).collect();
     assert!(peaks.windows(2).all(|w| w[1] > w[0]), "peaks {peaks:?}");
-    let phi = r.friction_angle.to_degrees();
+    let (c0, q, r2) = line_fit(&confining, &peaks);
+    let sin_phi = (q - 1.0) / (q + 1.0);
+    let phi = sin_phi.asin();
+    let cohesion = c0 * (1.0 - sin_phi) / (2.0 * phi.cos());
+    println!(
+        "fit: phi {:.3} deg (by hand {:.3}), c {:.4e} Pa (by hand {cohesion:.4e}), R^2 {:.5} (by hand {r2:.5})",
+        r.friction_angle.to_degrees(),
+        phi.to_degrees(),
+        r.cohesion,
+        r.r2
+    );
+    assert!((r.friction_angle - phi).abs() < 1e-9);
+    assert!((r.cohesion / cohesion - 1.0).abs() < 1e-9);
+    assert!((r.r2 - r2).abs() < 1e-9);
+    let phi = phi.to_degrees();
     assert!(phi > 5.0 && phi < 60.0, "friction angle {phi}");
-    assert!(r.cohesion > 0.0);
+    assert!(cohesion > 0.0);
+}
+
+/// A confining stress the servo cannot reach within the hydrostatic stage's step cap is refused, naming the
+/// field, instead of loading a specimen that is not confined as asked.
+#[test]
+fn an_unreached_confining_stress_is_refused() {
+    let s = specimen(&table2(), 0.03);
+    let e = triaxial_run(&s, 2e9, &LoadingOptions::default(), &mut |_| {}).unwrap_err();
+    println!("{e}");
+    assert_eq!(e.field(), Some("confining"));
+    assert!(e.to_string().contains("did not reach"), "{e}");
 }
 
 #[test]

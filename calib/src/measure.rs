@@ -181,6 +181,9 @@ pub struct TriaxialOutput {
 pub struct RunOutput {
     pub confining_pa: f64,
     pub peak_pa: f64,
+    /// What the lateral walls carried up to the peak: on average, and the least and most at the peak.
+    pub lateral_stress_mean_pa: f64,
+    pub lateral_stress_at_peak_pa: (f64, f64),
     pub breaks_tension: usize,
     pub breaks_shear: usize,
     pub steps: u64,
@@ -393,6 +396,8 @@ fn triaxial_runs<S: Space>(
         .map(|r| RunOutput {
             confining_pa: r.confining,
             peak_pa: r.peak,
+            lateral_stress_mean_pa: r.lateral_stress.mean,
+            lateral_stress_at_peak_pa: r.lateral_stress.at_peak,
             breaks_tension: r.breaks.tension,
             breaks_shear: r.breaks.shear,
             steps: r.steps,

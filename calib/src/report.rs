@@ -88,14 +88,15 @@ fn triaxial_rows(t: &TriaxialOutput) -> String {
     text += &row("cohesion", mpa(t.cohesion_pa));
     text += &row("fit R^2", format!("{:.4}", t.fit_r2));
     text += &format!(
-        "  {:<12}{:<12}{:<26}{}\n",
-        "confining", "peak", "bond breaks", "steps"
+        "  {:<12}{:<12}{:<14}{:<26}{}\n",
+        "confining", "peak", "held (mean)", "bond breaks", "steps"
     );
     for r in &t.runs {
         text += &format!(
-            "  {:<12}{:<12}{:<26}{}\n",
+            "  {:<12}{:<12}{:<14}{:<26}{}\n",
             nominal_mpa(r.confining_pa),
             mpa(r.peak_pa),
+            format!("{:.3} MPa", r.lateral_stress_mean_pa / 1e6),
             breaks(r.breaks_tension, r.breaks_shear),
             r.steps
         );

@@ -193,6 +193,14 @@ fn a_small_triaxial_run_fits_mohr_coulomb_and_writes_one_curve_per_confining_str
     for r in runs {
         positive(r, "peak_pa");
         positive(r, "steps");
+        // The walls held each confining stress: on average to the peak, and at the peak.
+        let s3 = r["confining_pa"].as_f64().unwrap();
+        let mean = r["lateral_stress_mean_pa"].as_f64().unwrap();
+        assert!((mean / s3 - 1.0).abs() < 0.005, "{s3} Pa held as {mean} Pa");
+        let at_peak = r["lateral_stress_at_peak_pa"].as_array().unwrap();
+        assert!(at_peak
+            .iter()
+            .all(|x| (x.as_f64().unwrap() / s3 - 1.0).abs() < 0.05));
     }
     for name in ["0.5MPa", "1MPa", "2MPa"] {
         assert!(read(&files, &format!("triaxial_curve_{name}.csv")).starts_with("step,"));

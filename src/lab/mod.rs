@@ -19,7 +19,7 @@ use crate::world::World;
 pub use brazilian::{brazilian, BrazilianResult};
 pub use closure::{closure, ClosureOptions, ClosureResult};
 pub use shear::{direct_shear, ShearOptions, ShearResult};
-pub use triaxial::{triaxial, triaxial_run, TriaxialResult, TriaxialRun};
+pub use triaxial::{triaxial, triaxial_run, LateralStress, TriaxialResult, TriaxialRun};
 pub use uniaxial::{uniaxial, UniaxialResult};
 
 /// How a specimen is loaded.

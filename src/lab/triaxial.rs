@@ -8,7 +8,7 @@ use super::{
     check_fit_stresses, compress, count_breaks, cross_section, frictionless, lateral_normals,
     touching_wall, BreakCounts, CurvePoint, LoadingOptions, Platens, Progress,
 };
-use crate::error::{non_negative, Result};
+use crate::error::{non_negative, Error, Result};
 use crate::fit::mohr_coulomb_from_peaks;
 use crate::genesis::{Specimen, SpecimenShape, FACETS};
 use crate::space::{Space, Vector};
@@ -24,6 +24,8 @@ pub struct TriaxialRun {
     /// Peak axial stress sigma_1.
     pub peak: f64,
     pub curve: Vec<CurvePoint>,
+    /// How well the servo held the confinement, from the start of axial loading to the peak.
+    pub lateral_stress: LateralStress,
     pub breaks: BreakCounts,
     pub steps: u64,
 }
@@ -42,8 +44,42 @@ pub struct TriaxialResult {
     pub wall_s: f64,
 }
 
+/// The stress the lateral walls carried, each over its own face, at the recorded points of a run up to its peak.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LateralStress {
+    /// Over all walls and points.
+    pub mean: f64,
+    /// The lowest and the highest any wall carried at any point: bond breaks before the peak kick the walls.
+    pub min: f64,
+    pub max: f64,
+    /// The lowest and the highest at the peak itself, where sigma_3 enters the fit.
+    pub at_peak: (f64, f64),
+}
+
+impl LateralStress {
+    /// From each point's wall stresses, up to and including point `peak`.
+    fn up_to(points: &[Vec<f64>], peak: usize) -> Self {
+        let points = &points[..=peak.min(points.len() - 1)];
+        let all = || points.iter().flatten().copied();
+        let range = |v: &[f64]| {
+            let v = v.iter().copied();
+            (
+                v.clone().fold(f64::INFINITY, f64::min),
+                v.fold(f64::NEG_INFINITY, f64::max),
+            )
+        };
+        let count = points.iter().map(Vec::len).sum::<usize>().max(1);
+        LateralStress {
+            mean: all().sum::<f64>() / count as f64,
+            min: all().fold(f64::INFINITY, f64::min),
+            max: all().fold(f64::NEG_INFINITY, f64::max),
+            at_peak: range(points.last().map_or(&[][..], Vec::as_slice)),
+        }
+    }
+}
+
 /// One confining wall and the width of the face it loads (its area is the width times the current height).
-struct Confinement {
+struct LateralWall {
     wall: usize,
     width: f64,
 }
@@ -95,7 +131,7 @@ pub fn triaxial_run<S: Space>(
     for n in lateral_normals::<S>(specimen.shape) {
         let wall = touching_wall(&world, n, contact)?;
         let width = face_width::<S>(specimen.shape, n, wall.point.norm());
-        walls.push(Confinement {
+        walls.push(LateralWall {
             wall: world.add_wall(wall),
             width,
         });
@@ -105,8 +141,11 @@ pub fn triaxial_run<S: Space>(
     hydrostatic(&mut world, &platens, &walls, confining, area, speed)?;
     // Axial strain counts from the confined specimen, as a triaxial cell's deviatoric stage does.
     platens.height = platens.separation(&world);
+    // Read before each servo update: the stress the walls carried over the step block just run.
+    let mut lateral = vec![wall_stresses(&world, &walls, platens.separation(&world))];
     let keep_confined = |w: &mut World<S>, _strain: f64| -> Result<bool> {
         let height = platens.separation(w);
+        lateral.push(wall_stresses(w, &walls, height));
         for c in &walls {
             w.set_wall_servo(c.wall, confining, c.width * height, speed)?;
         }
@@ -121,14 +160,27 @@ pub fn triaxial_run<S: Space>(
         keep_confined,
         progress,
     )?;
-    let peak = curve.iter().map(|p| p.force).fold(0.0, f64::max) / area;
+    let peak_at = (0..curve.len())
+        .max_by(|&a, &b| curve[a].force.total_cmp(&curve[b].force))
+        .unwrap_or(0);
+    let peak = curve[peak_at].force.max(0.0) / area;
+    let lateral_stress = LateralStress::up_to(&lateral, peak_at);
     Ok(TriaxialRun {
         confining,
         peak,
         curve,
+        lateral_stress,
         breaks: count_breaks(&world, breaks_before),
         steps: world.steps() - start,
     })
+}
+
+/// The stress each confining wall carries now, over its face at specimen height `height`.
+fn wall_stresses<S: Space>(world: &World<S>, walls: &[LateralWall], height: f64) -> Vec<f64> {
+    walls
+        .iter()
+        .map(|c| world.walls()[c.wall].normal_stress(c.width * height))
+        .collect()
 }
 
 /// Width of the lateral face with inward normal `normal`: a facet of the polygon that stands in for the
@@ -154,7 +206,7 @@ fn face_width<S: Space>(shape: SpecimenShape, normal: S::V, distance: f64) -> f6
 fn hydrostatic<S: Space>(
     world: &mut World<S>,
     platens: &Platens,
-    walls: &[Confinement],
+    walls: &[LateralWall],
     confining: f64,
     area: f64,
     speed: f64,
@@ -166,18 +218,41 @@ fn hydrostatic<S: Space>(
         world.set_wall_servo(k, confining, area, speed)?;
     }
     let start = world.steps();
-    while world.steps() - start < MAX_HYDROSTATIC_STEPS {
+    loop {
         let height = platens.separation(world);
         for c in walls {
             world.set_wall_servo(c.wall, confining, c.width * height, speed)?;
         }
         world.cycle(100)?;
-        let held = |k: usize, a: f64| {
-            (world.walls()[k].normal_stress(a) / confining - 1.0).abs() < HYDROSTATIC_TOLERANCE
-        };
-        let platens_held = held(platens.bottom, area) && held(platens.top, area);
-        if platens_held && walls.iter().all(|c| held(c.wall, c.width * height)) {
+        let mut stresses = [platens.bottom, platens.top]
+            .map(|k| world.walls()[k].normal_stress(area))
+            .to_vec();
+        stresses.extend(
+            walls
+                .iter()
+                .map(|c| world.walls()[c.wall].normal_stress(c.width * height)),
+        );
+        let worst = stresses
+            .iter()
+            .copied()
+            .max_by(|a, b| {
+                (a / confining - 1.0)
+                    .abs()
+                    .total_cmp(&(b / confining - 1.0).abs())
+            })
+            .unwrap_or(confining);
+        if (worst / confining - 1.0).abs() < HYDROSTATIC_TOLERANCE {
             break;
+        }
+        let steps = world.steps() - start;
+        if steps >= MAX_HYDROSTATIC_STEPS {
+            return Err(Error::invalid(
+                "confining",
+                format!(
+                    "the hydrostatic stage did not reach {confining:e} Pa in {steps} steps: a wall still carries \
+                     {worst:e} Pa (a softer specimen, a smaller confining stress or a faster servo reaches it)"
+                ),
+            ));
         }
     }
     for k in [platens.bottom, platens.top] {
