@@ -119,26 +119,78 @@ fn same_seed_same_ucs_other_seed_slightly_different() {
     );
 }
 
+/// The UCS test on a 40 mm specimen whose genesis installs `isotropic_stress`.
+fn ucs_with_genesis_stress(m: &MicroParams, isotropic_stress: f64) -> UniaxialResult {
+    let mut m = m.clone();
+    m.porosity = 0.18;
+    m.specimen.diameter = Some(0.04);
+    m.specimen.height = 0.08;
+    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+    let options = GenesisOptions {
+        isotropic_stress,
+        ..GenesisOptions::default()
+    };
+    let s = generate::<D2>(&Material::from_micro(&m), shape, &options).unwrap();
+    uniaxial(&s, &LoadingOptions::default(), &mut |_| {}).unwrap()
+}
+
+/// Every stiffness is a modulus times a length (the deformability method: `k = E A / L`). Scaling all moduli
+/// (contact, bond, packing), the strengths, genesis's isotropic stress and the density by 2 doubles every force
+/// and every mass: the accelerations, the timestep and so the whole history from genesis to failure stay as
+/// they were, with every force doubled. So E and the UCS double and Poisson's ratio stays, to rounding: a
+/// hidden stress or stiffness constant anywhere in genesis or the test would break it. Raising the stiffness ratio softens shear, so E falls and
+/// Poisson's ratio rises (P&C 2004, section 3.3).
 #[test]
-fn young_modulus_grows_with_contact_modulus_and_falls_with_stiffness_ratio() {
-    let m = table2();
-    let base = ucs_of(&m);
-    let stiffer = ucs_of(&MicroParams {
+fn young_modulus_doubles_with_the_moduli_and_falls_with_stiffness_ratio() {
+    let m = MicroParams {
+        genesis_modulus: Some(table2().e_c),
+        ..table2()
+    };
+    let stress = GenesisOptions::default().isotropic_stress;
+    let base = ucs_with_genesis_stress(&m, stress);
+    let doubled = MicroParams {
         e_c: 2.0 * m.e_c,
         ebar_c: 2.0 * m.ebar_c,
+        genesis_modulus: m.genesis_modulus.map(|e| 2.0 * e),
+        bond_tensile_mean: 2.0 * m.bond_tensile_mean,
+        bond_tensile_std: 2.0 * m.bond_tensile_std,
+        bond_cohesion_mean: 2.0 * m.bond_cohesion_mean,
+        bond_cohesion_std: 2.0 * m.bond_cohesion_std,
+        density: 2.0 * m.density,
         ..m.clone()
-    });
-    let softer_shear = ucs_of(&MicroParams {
-        k_r: 2.0 * m.k_r,
-        kbar_r: 2.0 * m.kbar_r,
-        ..m.clone()
-    });
-    // A bonded assembly's modulus scales with its contact moduli (P&C 2004, section 3.3).
+    };
+    let stiffer = ucs_with_genesis_stress(&doubled, 2.0 * stress);
+    let softer_shear = ucs_with_genesis_stress(
+        &MicroParams {
+            k_r: 2.0 * m.k_r,
+            kbar_r: 2.0 * m.kbar_r,
+            ..m.clone()
+        },
+        stress,
+    );
+    println!(
+        "all scaled by 2: E {:.4e} -> {:.4e} Pa (x{:.4}), nu {:.4} -> {:.4}, UCS {:.4e} -> {:.4e} Pa (x{:.4})",
+        base.young_modulus,
+        stiffer.young_modulus,
+        stiffer.young_modulus / base.young_modulus,
+        base.poisson_ratio,
+        stiffer.poisson_ratio,
+        base.ucs,
+        stiffer.ucs,
+        stiffer.ucs / base.ucs
+    );
     assert!(
-        stiffer.young_modulus > 1.6 * base.young_modulus,
+        (stiffer.young_modulus / base.young_modulus / 2.0 - 1.0).abs() < 1e-9,
         "{} vs {}",
         stiffer.young_modulus,
         base.young_modulus
+    );
+    assert!((stiffer.poisson_ratio - base.poisson_ratio).abs() < 1e-9);
+    assert!(
+        (stiffer.ucs / base.ucs / 2.0 - 1.0).abs() < 1e-9,
+        "{} vs {}",
+        stiffer.ucs,
+        base.ucs
     );
     assert!(
         softer_shear.young_modulus < base.young_modulus,
