@@ -273,7 +273,7 @@ fn biaxial_walls_hold_the_confinement_and_the_fit_is_the_mohr_coulomb_line() {
     let confining = [0.5e6, 1e6, 2e6];
     let r = triaxial(&s, &confining, &LoadingOptions::default(), &mut |_| {}).unwrap();
     for run in &r.runs {
-        let l = run.lateral_stress;
+        let l = &run.lateral_stress;
         println!(
             "confining {:.2e} Pa, peak {:.4e} Pa: lateral walls carried {:.5e} Pa on average up to the peak, \
              {:.4e} to {:.4e} Pa at the peak, {:.4e} to {:.4e} Pa at any point",

@@ -45,7 +45,7 @@ pub struct TriaxialResult {
 }
 
 /// The stress the lateral walls carried, each over its own face, at the recorded points of a run up to its peak.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LateralStress {
     /// Over all walls and points.
     pub mean: f64,
@@ -54,12 +54,19 @@ pub struct LateralStress {
     pub max: f64,
     /// The lowest and the highest at the peak itself, where sigma_3 enters the fit.
     pub at_peak: (f64, f64),
+    /// Each wall's normal force at the peak [N], walls in the order of their inward normals: +x, -x, +y, -y
+    /// for a prism (2D: +x, -x), the facets counter-clockwise from the x axis for a cylinder.
+    pub forces_at_peak: Vec<f64>,
 }
 
 impl LateralStress {
-    /// From each point's wall stresses, up to and including point `peak`.
-    fn up_to(points: &[Vec<f64>], peak: usize) -> Self {
-        let points = &points[..=peak.min(points.len() - 1)];
+    /// From each point's wall `(stress, force)`, up to and including point `peak`.
+    fn up_to(records: &[Vec<(f64, f64)>], peak: usize) -> Self {
+        let records = &records[..=peak.min(records.len() - 1)];
+        let points: Vec<Vec<f64>> = records
+            .iter()
+            .map(|r| r.iter().map(|w| w.0).collect())
+            .collect();
         let all = || points.iter().flatten().copied();
         let range = |v: &[f64]| {
             let v = v.iter().copied();
@@ -74,6 +81,9 @@ impl LateralStress {
             min: all().fold(f64::INFINITY, f64::min),
             max: all().fold(f64::NEG_INFINITY, f64::max),
             at_peak: range(points.last().map_or(&[][..], Vec::as_slice)),
+            forces_at_peak: records
+                .last()
+                .map_or(vec![], |r| r.iter().map(|w| w.1).collect()),
         }
     }
 }
@@ -142,10 +152,10 @@ pub fn triaxial_run<S: Space>(
     // Axial strain counts from the confined specimen, as a triaxial cell's deviatoric stage does.
     platens.height = platens.separation(&world);
     // Read before each servo update: the stress the walls carried over the step block just run.
-    let mut lateral = vec![wall_stresses(&world, &walls, platens.separation(&world))];
+    let mut lateral = vec![wall_loads(&world, &walls, platens.separation(&world))];
     let keep_confined = |w: &mut World<S>, _strain: f64| -> Result<bool> {
         let height = platens.separation(w);
-        lateral.push(wall_stresses(w, &walls, height));
+        lateral.push(wall_loads(w, &walls, height));
         for c in &walls {
             w.set_wall_servo(c.wall, confining, c.width * height, speed)?;
         }
@@ -175,11 +185,17 @@ pub fn triaxial_run<S: Space>(
     })
 }
 
-/// The stress each confining wall carries now, over its face at specimen height `height`.
-fn wall_stresses<S: Space>(world: &World<S>, walls: &[LateralWall], height: f64) -> Vec<f64> {
+/// The stress each confining wall carries now over its face at specimen height `height`, and its normal force.
+fn wall_loads<S: Space>(world: &World<S>, walls: &[LateralWall], height: f64) -> Vec<(f64, f64)> {
     walls
         .iter()
-        .map(|c| world.walls()[c.wall].normal_stress(c.width * height))
+        .map(|c| {
+            let wall = &world.walls()[c.wall];
+            (
+                wall.normal_stress(c.width * height),
+                -wall.force.dot(wall.normal),
+            )
+        })
         .collect()
 }
 
