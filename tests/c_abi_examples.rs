@@ -1,10 +1,10 @@
 //! The C examples in `c_examples/`, compiled against `include/rockdem.h` with `-Wall -Wextra -Werror -pedantic`
 //! (the C files as C99 and again as C++17, `coupling.cpp` as C++17), linked with the libraries cargo built
 //! next to this test, run, and checked: against the closed form (restitution, uniform field, the MSJCM joint
-//! stress) and against the Rust API (the uniaxial, biaxial, Brazilian and direct-shear tests give the same
-//! numbers to the last bit). When valgrind is on PATH every example also runs under it, on small inputs, and
-//! must show no error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1` (set by `.ci/run`) makes a missing valgrind a
-//! failure.
+//! stress) and against the Rust API (the uniaxial test in 2D and 3D, the biaxial, Brazilian and direct-shear
+//! tests give the same numbers to the last bit). When valgrind is on PATH every example also runs under it, on
+//! small inputs, and must show no error and no leak; `ROCKDEM_REQUIRE_VALGRIND=1` (set by `.ci/run`) makes a
+//! missing valgrind a failure.
 //! Also: the libraries link nothing of the optimizer, and export every function the header declares.
 
 use std::path::{Path, PathBuf};
@@ -14,7 +14,7 @@ use std::sync::OnceLock;
 use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
 use rockdem::lab::{brazilian, direct_shear, triaxial, uniaxial, LoadingOptions, ShearOptions};
 use rockdem::micro::MicroParams;
-use rockdem::{JointParams, JointRule, D2};
+use rockdem::{JointParams, JointRule, D2, D3};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -247,6 +247,22 @@ fn micro_2d(width_mm: u32) -> PathBuf {
     path
 }
 
+/// Table 2's micro parameters on a cylinder 20 mm across and 40 mm high (about 300 balls).
+fn micro_3d_small() -> PathBuf {
+    let table2 = std::fs::read_to_string(root().join("calib/examples/table2.toml")).unwrap();
+    let (diameter, height) = ("diameter = \"50 mm\"", "height = \"100 mm\"");
+    assert!(
+        table2.contains(diameter) && table2.contains(height),
+        "table2.toml's specimen changed"
+    );
+    let text = table2
+        .replace(diameter, "diameter = \"20 mm\"")
+        .replace(height, "height = \"40 mm\"");
+    let path = work_dir().join("micro-3d-20mm.toml");
+    write_file(&path, &text);
+    path
+}
+
 /// `calib/examples/fig6.toml` (the paper's figure 6 set-up) on a smaller rectangle, `width` x `height` mm.
 fn figure6_micro(width_mm: u32, height_mm: u32) -> PathBuf {
     let fig6 = std::fs::read_to_string(root().join("calib/examples/fig6.toml")).unwrap();
@@ -290,6 +306,28 @@ fn ucs_equals_the_rust_uniaxial_test() {
     assert_eq!(value(&out, "balls"), specimen.report.balls as f64);
 
     run_under_valgrind(&exe, &[micro_2d(15).to_str().unwrap(), "2", "1"]);
+}
+
+/// The 3D path through the header: `rd_specimen_generate` packs the 32-facet cylinder and `rd_test_uniaxial`
+/// loads it, to the same bits as the Rust genesis and test.
+#[test]
+fn ucs_in_3d_equals_the_rust_uniaxial_test() {
+    let micro = micro_3d_small();
+    let exe = build("ucs.c", Lang::C99, Link::Static);
+    let out = run(&exe, &[micro.to_str().unwrap(), "3", "2"]);
+
+    let m = MicroParams::from_path(&micro).unwrap();
+    let shape = SpecimenShape::from_micro(&m, 3).unwrap();
+    assert!(matches!(shape, SpecimenShape::Cylinder { .. }));
+    let options = GenesisOptions {
+        threads: 1,
+        ..GenesisOptions::default()
+    };
+    let specimen = generate::<D3>(&Material::from_micro(&m), shape, &options).unwrap();
+    let rust = uniaxial(&specimen, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    assert_eq!(value(&out, "E"), rust.young_modulus, "{out}");
+    assert_eq!(value(&out, "UCS"), rust.ucs, "{out}");
+    assert_eq!(value(&out, "balls"), specimen.report.balls as f64);
 }
 
 #[test]

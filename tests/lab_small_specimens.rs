@@ -138,8 +138,8 @@ fn ucs_with_genesis_stress(m: &MicroParams, isotropic_stress: f64) -> UniaxialRe
 /// (contact, bond, packing), the strengths, genesis's isotropic stress and the density by 2 doubles every force
 /// and every mass: the accelerations, the timestep and so the whole history from genesis to failure stay as
 /// they were, with every force doubled. So E and the UCS double and Poisson's ratio stays, to rounding: a
-/// hidden stress or stiffness constant anywhere in genesis or the test would break it. Raising the stiffness ratio softens shear, so E falls and
-/// Poisson's ratio rises (P&C 2004, section 3.3).
+/// hidden stress or stiffness constant anywhere in genesis or the test would break it. Raising the stiffness
+/// ratio softens shear, so E falls and Poisson's ratio rises (P&C 2004, section 3.3).
 #[test]
 fn young_modulus_doubles_with_the_moduli_and_falls_with_stiffness_ratio() {
     let m = MicroParams {

@@ -155,6 +155,35 @@ fn a_small_ucs_run_reports_the_macro_properties_and_writes_its_files() {
     assert_eq!(saved["ucs_pa"], v["ucs_pa"]);
 }
 
+/// The 3D path from the command line: Table 2's cylinder at 20 x 40 mm (about 300 balls) packed in its
+/// 32-facet vessel and loaded; the strength is the largest stress of the written curve.
+#[test]
+fn a_small_3d_ucs_run_packs_the_cylinder_and_reads_its_curve() {
+    let dir = scratch("ucs-3d");
+    let text = edited(TABLE2, "diameter", "diameter = \"20 mm\"");
+    let micro = write_micro(&dir, &edited(&text, "height", "height = \"40 mm\""));
+    let files = dir.join("out");
+    let args = ["--dim", "3", "--json", "--out", files.to_str().unwrap()];
+    let v = json_of(&measure("ucs", &micro, &args));
+    assert_eq!(v["dim"].as_u64(), Some(3));
+    assert!(positive(&v, "balls") > 200.0);
+    positive(&v, "young_modulus_pa");
+    let nu = v["poisson_ratio"].as_f64().unwrap();
+    assert!(nu > 0.0 && nu < 0.5, "Poisson's ratio {nu}");
+    let porosity = positive(&v["genesis"], "porosity");
+    assert!(porosity > 0.3 && porosity < 0.5, "porosity {porosity}");
+    let peak = read(&files, "ucs_curve.csv")
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    let ucs = positive(&v, "ucs_pa");
+    assert!(
+        (peak / ucs - 1.0).abs() < 1e-9,
+        "curve peak {peak} Pa, UCS {ucs} Pa"
+    );
+}
+
 #[test]
 fn without_json_the_table_gives_units() {
     let dir = scratch("table");
