@@ -292,6 +292,8 @@ impl Material {
 pub struct GenesisReport {
     pub balls: usize,
     pub porosity: f64,
+    /// The porosity asked for: see [`GenesisReport::porosity_note`] for why the two can differ.
+    pub target_porosity: f64,
     /// Mean ball-ball contacts per ball before release.
     pub coordination: f64,
     /// Floaters that grew until held (not counting those removed after growing), and those removed because
@@ -303,6 +305,32 @@ pub struct GenesisReport {
     pub bonds: usize,
     pub steps: u64,
     pub wall_s: f64,
+}
+
+/// A porosity within this of its target counts as reached.
+const POROSITY_TOLERANCE: f64 = 0.01;
+
+impl GenesisReport {
+    /// Why the porosity reached misses its target by more than 0.01, or `None` where it does not. Frictionless
+    /// balls under the isotropic stress jam at one porosity for a given vessel and size range (lower with more
+    /// balls across the specimen), so a denser target ends there; a looser packing cannot carry the stress,
+    /// so its balls are grown until it does and it ends between the two.
+    pub fn porosity_note(&self) -> Option<String> {
+        let (reached, target) = (self.porosity, self.target_porosity);
+        if reached > target + POROSITY_TOLERANCE {
+            Some(format!(
+                "porosity {reached:.3} where {target} was asked: the balls jam at about {reached:.3} in this \
+                 vessel, so a denser target is not reached"
+            ))
+        } else if reached < target - POROSITY_TOLERANCE {
+            Some(format!(
+                "porosity {reached:.3} where {target} was asked: at {target} the packing could not carry the \
+                 isotropic stress, so its balls grew until it did"
+            ))
+        } else {
+            None
+        }
+    }
 }
 
 /// How genesis is run; the defaults follow P&C 2004.
@@ -481,6 +509,7 @@ pub fn pack<S: Space>(
     let report = GenesisReport {
         balls: world.balls().len(),
         porosity,
+        target_porosity: material.porosity,
         coordination,
         floaters_grown,
         floaters_removed,

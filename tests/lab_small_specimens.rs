@@ -30,7 +30,7 @@ fn ucs_of(m: &MicroParams) -> UniaxialResult {
 fn genesis_reaches_target_porosity_without_floaters() {
     let s = specimen(&table2(), 0.05);
     // 0.18 is about where this protocol jams in 2D; where exactly depends on the packing: seeds 1-4 of this
-    // specimen end at 0.201, 0.182, 0.177 and 0.198 (issue 11 asks for porosity tests that mean more).
+    // specimen end at 0.201, 0.182, 0.177 and 0.198; the tests below show what a target off jamming gives.
     assert!(
         (s.report.porosity - 0.18).abs() < 0.025,
         "porosity {}",
@@ -62,6 +62,48 @@ fn genesis_reaches_target_porosity_without_floaters() {
         "coordination {}",
         s.report.coordination
     );
+}
+
+/// A 2D rectangle `width` wide and twice as high, packed at `porosity`.
+fn packed_2d(porosity: f64, width: f64) -> rockdem::Result<Specimen<D2>> {
+    let mut m = table2();
+    m.porosity = porosity;
+    m.specimen.diameter = Some(width);
+    m.specimen.height = 2.0 * width;
+    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+    generate::<D2>(&Material::from_micro(&m), shape, &GenesisOptions::default())
+}
+
+/// Frictionless disks under the isotropic stress jam at one porosity (about 0.16-0.21 in 2D for this size range
+/// and specimen): targets below it, far apart, end together above both, and the report says why.
+#[test]
+fn a_porosity_denser_than_jamming_ends_at_jamming_and_says_so() {
+    let (a, b) = (
+        packed_2d(0.06, 0.03).unwrap(),
+        packed_2d(0.12, 0.03).unwrap(),
+    );
+    let (pa, pb) = (a.report.porosity, b.report.porosity);
+    println!(
+        "targets 0.06 and 0.12 end at {pa:.4} and {pb:.4}: {:?}",
+        a.report.porosity_note()
+    );
+    assert!(pa > 0.15 && pb > 0.15, "porosities {pa}, {pb}");
+    assert!((pa - pb).abs() < 0.03, "porosities {pa}, {pb}");
+    for s in [&a, &b] {
+        let note = s
+            .report
+            .porosity_note()
+            .expect("a missed target is reported");
+        assert!(note.contains("jam"), "{note}");
+    }
+}
+
+/// Balls sized for a porosity of 0.95 stay apart even after growing: refused, naming the field.
+#[test]
+fn a_porosity_that_leaves_most_balls_loose_is_refused() {
+    let e = packed_2d(0.95, 0.03).err().expect("refused");
+    println!("{e}");
+    assert_eq!(e.field(), Some("micro.porosity"));
 }
 
 #[test]

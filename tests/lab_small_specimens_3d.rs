@@ -71,6 +71,21 @@ fn cylinder_genesis_fills_its_32_facet_vessel() {
     assert!(counts.iter().all(|&c| c >= 1), "a ball is loose");
 }
 
+/// A looser packing than the jammed one cannot carry the isotropic stress: its balls grow until it does, so a
+/// cylinder asked for 0.50 ends between its jamming porosity (about 0.43 at this size) and 0.50, and says why.
+#[test]
+fn a_porosity_looser_than_jamming_grows_until_it_carries_the_stress_and_says_so() {
+    let m = MicroParams {
+        porosity: 0.5,
+        ..table2()
+    };
+    let s = cylinder(&m, default_stress());
+    let note = s.report.porosity_note();
+    println!("target 0.50 ends at {:.4}: {note:?}", s.report.porosity);
+    assert!(s.report.porosity > 0.42 && s.report.porosity < 0.49);
+    assert!(note.expect("a missed target is reported").contains("grew"));
+}
+
 fn ucs_of(m: &MicroParams, isotropic_stress: f64) -> UniaxialResult {
     uniaxial(
         &cylinder(m, isotropic_stress),

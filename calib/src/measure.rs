@@ -205,6 +205,9 @@ pub struct BrazilianOutput {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GenesisOutput {
     pub porosity: f64,
+    pub target_porosity: f64,
+    /// Why the porosity misses its target, where it does.
+    pub porosity_note: Option<String>,
     pub coordination: f64,
     pub floaters_grown: usize,
     pub floaters_removed: usize,
@@ -217,6 +220,8 @@ impl From<&GenesisReport> for GenesisOutput {
     fn from(r: &GenesisReport) -> Self {
         GenesisOutput {
             porosity: r.porosity,
+            target_porosity: r.target_porosity,
+            porosity_note: r.porosity_note(),
             coordination: r.coordination,
             floaters_grown: r.floaters_grown,
             floaters_removed: r.floaters_removed,
@@ -281,6 +286,9 @@ fn run<S: Space>(
         world.bond_count(),
         report.porosity
     ));
+    if let Some(note) = report.porosity_note() {
+        progress.note(&format!("genesis: {note}"));
+    }
     let loading = req.loading;
     let (result, test_steps) = match req.test {
         Test::Ucs => ucs(&specimen, &loading, req.rate_check, progress)?,
