@@ -58,29 +58,33 @@ fn lattice_poisson_ratio(kappa: f64) -> f64 {
     let middle = |x: Vec2| {
         (x.get(0) - width / 2.0).abs() < width / 4.0 && (x.get(1) - top / 2.0).abs() < top / 4.0
     };
-    let (mut strain, mut n) = ([0.0; 2], 0);
-    for k in 0..2 {
-        let points: Vec<(f64, f64)> = before
+    let points = |k: usize| -> Vec<(f64, f64)> {
+        before
             .iter()
             .zip(after)
             .filter(|(x, _)| middle(**x))
             .map(|(x, y)| (x.get(k), y.get(k) - x.get(k)))
-            .collect();
-        n = points.len();
-        let m = points.len() as f64;
-        let (mx, mu) = points
-            .iter()
-            .fold((0.0, 0.0), |(a, b), p| (a + p.0 / m, b + p.1 / m));
-        let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - mu)).sum();
-        let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
-        strain[k] = sxy / sxx;
-    }
+            .collect()
+    };
+    let n = points(0).len();
+    let strain = [slope(&points(0)), slope(&points(1))];
     let nu = -strain[0] / strain[1];
     println!(
         "kappa {kappa}: {n} middle disks, strains {:.4e} {:.4e}, nu {nu:.5}",
         strain[0], strain[1]
     );
     nu
+}
+
+/// The least-squares slope of `(x, y)` points.
+fn slope(points: &[(f64, f64)]) -> f64 {
+    let m = points.len() as f64;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / m, b + p.1 / m));
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
 }
 
 #[test]
