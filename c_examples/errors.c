@@ -83,6 +83,10 @@ static void balls(rd_world *world) {
     expect(rd_world_add_balls(world, 2, positions, 4, bad_radii, densities, ids), RD_INVALID_ARGUMENT,
            "balls[1]: invalid ball.radius", "rd_world_add_balls(NaN radius)");
     expect_true(ball_count(world) == 2, "a refused rd_world_add_balls adds no ball");
+    expect(rd_world_write_vtk(world, NULL), RD_NULL_ARGUMENT, "path is NULL",
+           "rd_world_write_vtk(NULL)");
+    expect(rd_world_write_vtk(world, "/nonexistent/frame.vtu"), RD_IO, "/nonexistent/frame.vtu",
+           "rd_world_write_vtk(unwritable)");
     expect(rd_world_add_balls(world, 1, positions, 2, NULL, densities, ids), RD_NULL_ARGUMENT,
            "radii is NULL", "rd_world_add_balls(radii NULL)");
     expect(rd_world_add_balls(world, 2, positions, 6, radii, densities, ids), RD_INVALID_ARGUMENT,

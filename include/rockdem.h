@@ -1305,6 +1305,13 @@ rd_status rd_world_cycle(rd_world *world,
 rd_status rd_world_cycle_until(rd_world *world, double time);
 
 /**
+ * Saves the world as a VTK frame (`.vtu`: balls, intact bonds, breaks, walls and joint planes) that ParaView
+ * opens. RD_IO when the file cannot be written; the world is unchanged either way.
+ */
+rd_status rd_world_write_vtk(const rd_world *world,
+                             const char *path);
+
+/**
  * Simulated time [s].
  */
 rd_status rd_world_time(const rd_world *world, double *out);

@@ -177,6 +177,11 @@ impl<S: Space> Joints<S> {
         self.planes.is_empty()
     }
 
+    /// Joint `k`'s side marks by ball index: +1 up, -1 down, 0 for a ball added after the joint.
+    pub fn marks(&self, k: usize) -> &[i8] {
+        &self.marks[k]
+    }
+
     /// Adds joint `joint` with its side marks; refuses a joint with no ball on one side.
     pub(crate) fn add(
         &mut self,
@@ -227,7 +232,7 @@ impl<S: Space> Joints<S> {
         let sign = match self.rule {
             JointRule::Regular => joint.crossing(position[i], position[j])?,
             JointRule::Jsc => {
-                let mark = |b: usize| self.marks[k].get(b).copied().unwrap_or(0);
+                let mark = |b: usize| self.marks(k).get(b).copied().unwrap_or(0);
                 let (a, b) = (mark(i), mark(j));
                 if a * b >= 0 {
                     return None;

@@ -25,6 +25,7 @@ pub mod rng;
 pub mod space;
 pub mod timestep;
 pub mod units;
+pub mod vtk;
 pub mod wall;
 pub mod world;
 

@@ -738,6 +738,16 @@ impl<S: Space> World<S> {
         })
     }
 
+    /// Joint `k`'s side marks by ball index (JSC's up +1 and down -1; 0 for a ball added after the joint).
+    pub fn side_marks(&self, k: usize) -> &[i8] {
+        self.joints.marks(k)
+    }
+
+    /// Saves the world as a VTK frame (`.vtu`) for ParaView: see [`crate::vtk`].
+    pub fn write_vtk(&self, path: &std::path::Path) -> Result<()> {
+        crate::vtk::write(self, path)
+    }
+
     pub fn joint_contact_count(&self) -> usize {
         self.joints.contacts.len()
     }

@@ -1,8 +1,10 @@
 //! `rd_world`: a 2D or 3D world behind one opaque handle, its contact-model parameters, balls, walls, bonds,
 //! the cycle, and bulk state access for coupled hosts (joints are in `joint.rs`).
 
+use std::ffi::c_char;
+
 use super::{
-    array_in, array_out, borrow, borrow_mut, check_length, copy_list, dispatch, embed,
+    array_in, array_out, borrow, borrow_mut, c_str, check_length, copy_list, dispatch, embed,
     embed_rotation, free_handle, guard, new_handle, rd_status, struct_size, vector_in, vectors_in,
     vectors_out, versioned_in, write, FfiError, FfiResult, Versioned,
 };
@@ -787,6 +789,17 @@ pub extern "C" fn rd_world_cycle(world: *mut rd_world, steps: u64) -> rd_status 
 #[no_mangle]
 pub extern "C" fn rd_world_cycle_until(world: *mut rd_world, time: f64) -> rd_status {
     guard(|| Ok(dispatch!(AnyWorld, world_mut(world)?, w => w.cycle_until(time))?))
+}
+
+/// Saves the world as a VTK frame (`.vtu`: balls, intact bonds, breaks, walls and joint planes) that ParaView
+/// opens. RD_IO when the file cannot be written; the world is unchanged either way.
+#[no_mangle]
+pub extern "C" fn rd_world_write_vtk(world: *const rd_world, path: *const c_char) -> rd_status {
+    guard(|| {
+        let path = std::path::Path::new(c_str(path, "path")?);
+        dispatch!(AnyWorld, world_ref(world)?, w => w.write_vtk(path))
+            .map_err(|e| FfiError::new(rd_status::RD_IO, e.to_string()))
+    })
 }
 
 /// Simulated time [s].
