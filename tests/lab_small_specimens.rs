@@ -7,10 +7,9 @@ use rockdem::lab::{brazilian, triaxial, triaxial_run, uniaxial, LoadingOptions, 
 use rockdem::micro::MicroParams;
 use rockdem::{Vec2, Vector, D2};
 
-fn table2() -> MicroParams {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
-    MicroParams::from_path(&path).unwrap()
-}
+mod common;
+
+use common::{assert_fit_is_mohr_coulomb, doubled, table2};
 
 /// A 2D rectangle, `width` wide and twice as high, at a porosity this packing protocol can reach in 2D.
 fn specimen(m: &MicroParams, width: f64) -> Specimen<D2> {
@@ -190,18 +189,7 @@ fn young_modulus_doubles_with_the_moduli_and_falls_with_stiffness_ratio() {
     };
     let stress = GenesisOptions::default().isotropic_stress;
     let base = ucs_with_genesis_stress(&m, stress);
-    let doubled = MicroParams {
-        e_c: 2.0 * m.e_c,
-        ebar_c: 2.0 * m.ebar_c,
-        genesis_modulus: m.genesis_modulus.map(|e| 2.0 * e),
-        bond_tensile_mean: 2.0 * m.bond_tensile_mean,
-        bond_tensile_std: 2.0 * m.bond_tensile_std,
-        bond_cohesion_mean: 2.0 * m.bond_cohesion_mean,
-        bond_cohesion_std: 2.0 * m.bond_cohesion_std,
-        density: 2.0 * m.density,
-        ..m.clone()
-    };
-    let stiffer = ucs_with_genesis_stress(&doubled, 2.0 * stress);
+    let stiffer = ucs_with_genesis_stress(&doubled(&m), 2.0 * stress);
     let softer_shear = ucs_with_genesis_stress(
         &MicroParams {
             k_r: 2.0 * m.k_r,
@@ -287,28 +275,9 @@ fn halving_the_strain_rate_changes_ucs_by_less_than_two_percent() {
     assert!(b.steps > a.steps);
 }
 
-/// The least-squares line through `(x, y)` and its coefficient of determination, by hand.
-fn line_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
-    let n = x.len() as f64;
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
-    let slope = sxy / sxx;
-    let intercept = my - slope * mx;
-    let residual: f64 = x
-        .iter()
-        .zip(y)
-        .map(|(a, b)| (b - intercept - slope * a).powi(2))
-        .sum();
-    let total: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
-    (intercept, slope, 1.0 - residual / total)
-}
-
 /// Biaxial runs at three confining stresses: the lateral walls hold each confining stress up to the peak (within
 /// 0.5% on average; within 5% at the peak itself, where the bonds breaking around it kick the walls for a
-/// moment), the peaks rise, and friction angle, cohesion and R^2
-/// are the Mohr-Coulomb line through the peaks, `sigma_1 = C0 + q sigma_3`, `sin phi = (q - 1) / (q + 1)`,
-/// `c = C0 (1 - sin phi) / (2 cos phi)`, computed here from the peaks.
+/// moment), the peaks rise, and friction angle, cohesion and R^2 are the Mohr-Coulomb line through the peaks.
 #[test]
 fn biaxial_walls_hold_the_confinement_and_the_fit_is_the_mohr_coulomb_line() {
     let s = specimen(&table2(), 0.04);
@@ -336,23 +305,10 @@ fn biaxial_walls_hold_the_confinement_and_the_fit_is_the_mohr_coulomb_line() {
     }
     let peaks: Vec<f64> = r.runs.iter().map(|x| x.peak).collect();
     assert!(peaks.windows(2).all(|w| w[1] > w[0]), "peaks {peaks:?}");
-    let (c0, q, r2) = line_fit(&confining, &peaks);
-    let sin_phi = (q - 1.0) / (q + 1.0);
-    let phi = sin_phi.asin();
-    let cohesion = c0 * (1.0 - sin_phi) / (2.0 * phi.cos());
-    println!(
-        "fit: phi {:.3} deg (by hand {:.3}), c {:.4e} Pa (by hand {cohesion:.4e}), R^2 {:.5} (by hand {r2:.5})",
-        r.friction_angle.to_degrees(),
-        phi.to_degrees(),
-        r.cohesion,
-        r.r2
-    );
-    assert!((r.friction_angle - phi).abs() < 1e-9);
-    assert!((r.cohesion / cohesion - 1.0).abs() < 1e-9);
-    assert!((r.r2 - r2).abs() < 1e-9);
-    let phi = phi.to_degrees();
+    assert_fit_is_mohr_coulomb(&r);
+    let phi = r.friction_angle.to_degrees();
     assert!(phi > 5.0 && phi < 60.0, "friction angle {phi}");
-    assert!(cohesion > 0.0);
+    assert!(r.cohesion > 0.0);
 }
 
 /// A confining stress the servo cannot reach within the hydrostatic stage's step cap is refused, naming the

@@ -11,10 +11,9 @@ use rockdem::{Vector, D3};
 const PI: f64 = std::f64::consts::PI;
 const DIAMETER: f64 = 0.02;
 
-fn table2() -> MicroParams {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
-    MicroParams::from_path(&path).unwrap()
-}
+mod common;
+
+use common::{assert_fit_is_mohr_coulomb, doubled, table2};
 
 fn generate_with(m: &MicroParams, shape: SpecimenShape, isotropic_stress: f64) -> Specimen<D3> {
     let options = GenesisOptions {
@@ -119,18 +118,7 @@ fn cylinder_ucs_reads_the_circle_and_doubles_with_the_moduli() {
     assert!((base.ucs / (peak / area) - 1.0).abs() < 1e-12);
     assert!(base.poisson_ratio > 0.0 && base.poisson_ratio < 0.5);
     assert!(base.breaks.tension + base.breaks.shear > 0);
-    let doubled = MicroParams {
-        e_c: 2.0 * m.e_c,
-        ebar_c: 2.0 * m.ebar_c,
-        genesis_modulus: m.genesis_modulus.map(|e| 2.0 * e),
-        bond_tensile_mean: 2.0 * m.bond_tensile_mean,
-        bond_tensile_std: 2.0 * m.bond_tensile_std,
-        bond_cohesion_mean: 2.0 * m.bond_cohesion_mean,
-        bond_cohesion_std: 2.0 * m.bond_cohesion_std,
-        density: 2.0 * m.density,
-        ..m.clone()
-    };
-    let stiffer = ucs_of(&doubled, 2.0 * default_stress());
+    let stiffer = ucs_of(&doubled(&m), 2.0 * default_stress());
     println!(
         "all scaled by 2: E x{:.6}, UCS x{:.6}, nu {:.4}",
         stiffer.young_modulus / base.young_modulus,
@@ -191,27 +179,7 @@ fn prism_triaxial_holds_its_confinement_and_fits_mohr_coulomb() {
     }
     let peaks: Vec<f64> = r.runs.iter().map(|x| x.peak).collect();
     assert!(peaks.windows(2).all(|w| w[1] > w[0]), "peaks {peaks:?}");
-    // sigma_1 = C0 + q sigma_3 by least squares, by hand.
-    let n = confining.len() as f64;
-    let (mx, my) = (
-        confining.iter().sum::<f64>() / n,
-        peaks.iter().sum::<f64>() / n,
-    );
-    let q = confining
-        .iter()
-        .zip(&peaks)
-        .map(|(x, y)| (x - mx) * (y - my))
-        .sum::<f64>()
-        / confining.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
-    let phi = ((q - 1.0) / (q + 1.0)).asin();
-    println!(
-        "fit: phi {:.3} deg (by hand {:.3}), c {:.4e} Pa, R^2 {:.5}",
-        r.friction_angle.to_degrees(),
-        phi.to_degrees(),
-        r.cohesion,
-        r.r2
-    );
-    assert!((r.friction_angle - phi).abs() < 1e-9);
+    assert_fit_is_mohr_coulomb(&r);
     assert!(r.cohesion > 0.0);
 }
 
