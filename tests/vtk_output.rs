@@ -1,6 +1,7 @@
-//! The VTK frame a world writes is read back by a real reader (meshio, from PyPI; `.ci/run` installs it): the
-//! point and cell counts, the radius array, the bonds, the break, the wall, the joint and the JSC side marks
-//! are the world's.
+//! The VTK frame a world writes is read back by a real reader (meshio, from PyPI): the point and cell counts,
+//! the radius array, the bonds, the break, the wall, the joint and the JSC side marks are the world's. Where
+//! python3 cannot import meshio the test says so and passes, unless `ROCKDEM_REQUIRE_MESHIO=1` (set by
+//! `.ci/run`, which installs it) makes that a failure.
 
 use std::process::Command;
 
@@ -58,8 +59,25 @@ fn column() -> World<D3> {
     w
 }
 
+fn meshio_available() -> bool {
+    let found = Command::new("python3")
+        .args(["-c", "import meshio"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found && std::env::var_os("ROCKDEM_REQUIRE_MESHIO").is_some_and(|v| v == "1") {
+        panic!("ROCKDEM_REQUIRE_MESHIO=1 but python3 cannot import meshio");
+    }
+    found
+}
+
 #[test]
 fn a_vtk_frame_reads_back_as_the_world() {
+    if !meshio_available() {
+        eprintln!(
+            "meshio not found (python3 -m pip install meshio): the VTK frame was not read back"
+        );
+        return;
+    }
     let w = column();
     let dir = std::env::temp_dir().join(format!("rockdem-vtk-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
