@@ -67,20 +67,19 @@ impl LateralStress {
             .iter()
             .map(|r| r.iter().map(|w| w.0).collect())
             .collect();
-        let all = || points.iter().flatten().copied();
-        let range = |v: &[f64]| {
-            let v = v.iter().copied();
-            (
-                v.clone().fold(f64::INFINITY, f64::min),
-                v.fold(f64::NEG_INFINITY, f64::max),
-            )
+        let range = |v: &mut dyn Iterator<Item = f64>| {
+            v.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                (lo.min(x), hi.max(x))
+            })
         };
+        let all = || points.iter().flatten().copied();
         let count = points.iter().map(Vec::len).sum::<usize>().max(1);
+        let (min, max) = range(&mut all());
         LateralStress {
             mean: all().sum::<f64>() / count as f64,
-            min: all().fold(f64::INFINITY, f64::min),
-            max: all().fold(f64::NEG_INFINITY, f64::max),
-            at_peak: range(points.last().map_or(&[][..], Vec::as_slice)),
+            min,
+            max,
+            at_peak: range(&mut points.last().into_iter().flatten().copied()),
             forces_at_peak: records
                 .last()
                 .map_or(vec![], |r| r.iter().map(|w| w.1).collect()),
