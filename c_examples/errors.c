@@ -274,6 +274,51 @@ static void lists_and_cycle(rd_world *world) {
     expect(rd_world_cycle_until(world, NAN), RD_INVALID_ARGUMENT, "time", "rd_world_cycle_until(NaN)");
 }
 
+/* The C and C++ builds of this program run at the same time. */
+#ifdef __cplusplus
+static const char *checkpoint_path = "/tmp/rockdem-errors-cpp.rdc";
+#else
+static const char *checkpoint_path = "/tmp/rockdem-errors-c.rdc";
+#endif
+
+/* A saved and reloaded world steps on exactly as the one it was saved from. */
+static void checkpoints(void) {
+    double positions[4] = {-0.0095, 0.0, 0.0095, 0.0};
+    double radii[2] = {0.01, 0.01}, densities[2] = {2650.0, 2650.0};
+    double kept[4], reloaded[4];
+    uint64_t ids[2];
+    uint32_t dim = 0;
+    rd_world *world = NULL, *copy = (rd_world *)&checks; /* must be reset to NULL on failure */
+    FILE *stranger;
+    expect(rd_world_new(2, 1, &world), RD_OK, NULL, "rd_world_new");
+    expect(rd_world_add_balls(world, 2, positions, 4, radii, densities, ids), RD_OK, NULL, "rd_world_add_balls");
+    expect(rd_world_cycle(world, 5), RD_OK, NULL, "rd_world_cycle");
+    expect(rd_world_save(world, NULL), RD_NULL_ARGUMENT, "path is NULL", "rd_world_save(NULL)");
+    expect(rd_world_save(world, "/nonexistent/world.rdc"), RD_IO, "/nonexistent/world.rdc",
+           "rd_world_save(unwritable)");
+    expect(rd_world_load("/nonexistent/world.rdc", 1, &copy), RD_IO, "/nonexistent/world.rdc",
+           "rd_world_load(missing file)");
+    expect_true(copy == NULL, "a failed rd_world_load hands back NULL");
+    stranger = fopen(checkpoint_path, "w");
+    fputs("not a checkpoint\n", stranger);
+    fclose(stranger);
+    expect(rd_world_load(checkpoint_path, 1, &copy), RD_INVALID_ARGUMENT, "checkpoint",
+           "rd_world_load(not a checkpoint)");
+    expect(rd_world_save(world, checkpoint_path), RD_OK, NULL, "rd_world_save");
+    expect(rd_world_load(checkpoint_path, 2, &copy), RD_OK, NULL, "rd_world_load");
+    expect(rd_world_dim(copy, &dim), RD_OK, NULL, "rd_world_dim");
+    expect_true(dim == 2, "the loaded world is 2D");
+    expect(rd_world_cycle(world, 50), RD_OK, NULL, "rd_world_cycle");
+    expect(rd_world_cycle(copy, 50), RD_OK, NULL, "rd_world_cycle(loaded)");
+    expect(rd_world_get_positions(world, kept, 4), RD_OK, NULL, "rd_world_get_positions");
+    expect(rd_world_get_positions(copy, reloaded, 4), RD_OK, NULL, "rd_world_get_positions(loaded)");
+    expect_true(memcmp(kept, reloaded, sizeof kept) == 0, "the loaded world steps on bit for bit");
+    expect_true(kept[2] > positions[2], "the balls moved apart meanwhile");
+    rd_world_free(copy);
+    rd_world_free(world);
+    remove(checkpoint_path);
+}
+
 static void messages(void) {
     char small[8];
     size_t need;
@@ -295,6 +340,7 @@ int main(void) {
     lists_and_cycle(world);
     rd_world_free(world);
     joint_tests();
+    checkpoints();
     messages();
     printf("%d checks, %d failed\n", checks, failures);
     return failures == 0 ? 0 : 1;

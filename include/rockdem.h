@@ -1312,6 +1312,25 @@ rd_status rd_world_write_vtk(const rd_world *world,
                              const char *path);
 
 /**
+ * Saves the world to a checkpoint file at `path`: balls, walls, every contact with its history, bonds with
+ * their drawn strengths, joints with their side marks, the break log, time and step. rd_world_load of it
+ * continues bit for bit as this world would. RD_IO when the file cannot be written; the world is unchanged
+ * either way.
+ */
+rd_status rd_world_save(const rd_world *world,
+                        const char *path);
+
+/**
+ * Creates a world from a checkpoint rd_world_save wrote, of the dimension the file names, with `threads` as
+ * in rd_world_new. RD_IO when the file cannot be read; RD_INVALID_ARGUMENT naming `checkpoint` when it is
+ * no checkpoint, from another format version, truncated or damaged. `*out` is NULL on failure. The
+ * parameters rd_world_set_smooth_joint set for joints added later are not in the file: set them again.
+ */
+rd_status rd_world_load(const char *path,
+                        size_t threads,
+                        rd_world **out);
+
+/**
  * Simulated time [s].
  */
 rd_status rd_world_time(const rd_world *world, double *out);

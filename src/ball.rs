@@ -2,6 +2,7 @@
 
 use std::collections::HashMap;
 
+use crate::checkpoint::{persist, Persist, Reader};
 use crate::contact::BallView;
 use crate::error::{finite_vector, positive, Error, Result};
 use crate::space::{Space, Vector};
@@ -195,5 +196,78 @@ impl<S: Space> Balls<S> {
                     + 0.5 * self.inertia[i] * self.spin[i].norm2()
             })
             .sum()
+    }
+}
+
+persist!([] Fixity { translation, rotation });
+
+/// Every column; the id index is rebuilt from the ids.
+impl<S: Space> Persist for Balls<S> {
+    fn put(&self, out: &mut Vec<u8>) {
+        self.id.put(out);
+        self.position.put(out);
+        self.velocity.put(out);
+        self.spin.put(out);
+        self.force.put(out);
+        self.moment.put(out);
+        self.external_force.put(out);
+        self.external_moment.put(out);
+        self.radius.put(out);
+        self.density.put(out);
+        self.mass.put(out);
+        self.inertia.put(out);
+        self.fixity.put(out);
+        self.next_id.put(out);
+    }
+
+    fn take(r: &mut Reader) -> Result<Self> {
+        let mut balls = Balls {
+            id: Persist::take(r)?,
+            position: Persist::take(r)?,
+            velocity: Persist::take(r)?,
+            spin: Persist::take(r)?,
+            force: Persist::take(r)?,
+            moment: Persist::take(r)?,
+            external_force: Persist::take(r)?,
+            external_moment: Persist::take(r)?,
+            radius: Persist::take(r)?,
+            density: Persist::take(r)?,
+            mass: Persist::take(r)?,
+            inertia: Persist::take(r)?,
+            fixity: Persist::take(r)?,
+            index: HashMap::new(),
+            next_id: Persist::take(r)?,
+        };
+        let n = balls.id.len();
+        let columns = [
+            balls.position.len(),
+            balls.velocity.len(),
+            balls.spin.len(),
+            balls.force.len(),
+            balls.moment.len(),
+            balls.external_force.len(),
+            balls.external_moment.len(),
+            balls.radius.len(),
+            balls.density.len(),
+            balls.mass.len(),
+            balls.inertia.len(),
+            balls.fixity.len(),
+        ];
+        if columns.iter().any(|&c| c != n) {
+            return Err(Error::invalid(
+                "checkpoint",
+                "the ball columns differ in length",
+            ));
+        }
+        balls.index = balls
+            .id
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| (id, i))
+            .collect();
+        if balls.index.len() != n || balls.id.iter().any(|&id| id >= balls.next_id) {
+            return Err(Error::invalid("checkpoint", "the ball ids are not unique"));
+        }
+        Ok(balls)
     }
 }

@@ -177,6 +177,27 @@ impl<S: Space> Joints<S> {
         self.planes.is_empty()
     }
 
+    /// Whether the joints (as a checkpoint gives them) agree in number and every contact names one of them.
+    pub(crate) fn is_consistent(&self) -> bool {
+        let k = self.planes.len();
+        [
+            self.params.len(),
+            self.marks.len(),
+            self.rest_positions.len(),
+            self.entry_closures.len(),
+            self.rng.len(),
+        ]
+        .iter()
+        .all(|&len| len == k)
+            && self
+                .contacts
+                .state
+                .cur
+                .iter()
+                .chain(&self.contacts.state.nxt)
+                .all(|s| (s.joint as usize) < k)
+    }
+
     /// Joint `k`'s side marks by ball index: +1 up, -1 down, 0 for a ball added after the joint.
     pub fn marks(&self, k: usize) -> &[i8] {
         &self.marks[k]
@@ -289,3 +310,11 @@ impl<S: Space> Joints<S> {
 fn unknown<V: Vector>() -> V {
     V::from_fn(|_| f64::NAN)
 }
+
+use crate::checkpoint::{persist, persist_tag};
+
+persist_tag!(JointRule { Regular = 0, Jsc = 1 });
+persist!([S: Space] Joint<S> { point, normal, extent, params });
+persist!([S: Space] Joints<S> {
+    rule, planes, params, marks, rest_positions, entry_closures, stress_sums, contacts, rng
+});

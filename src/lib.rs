@@ -12,6 +12,7 @@
 pub const RESULTS_REVISION: u32 = 2;
 
 pub mod ball;
+pub mod checkpoint;
 pub mod contact;
 pub mod error;
 pub mod ffi;

@@ -51,6 +51,8 @@ impl Rng {
     }
 }
 
+crate::checkpoint::persist!([] Rng { s });
+
 #[cfg(test)]
 mod tests {
     use super::Rng;

@@ -2,6 +2,8 @@
 //! one source and no hot loop branches on the dimension.
 
 use std::fmt::Debug;
+
+use crate::checkpoint::{persist, Persist, Reader};
 use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
 /// A small fixed-size vector of reals: positions and forces, and also angular quantities (a scalar in 2D).
@@ -19,6 +21,7 @@ pub trait Vector:
     + Mul<f64, Output = Self>
     + AddAssign
     + SubAssign
+    + Persist
 {
     const LEN: usize;
     fn get(&self, k: usize) -> f64;
@@ -291,6 +294,22 @@ pub fn carry_shear<S: Space>(fs: S::V, n_old: S::V, n: S::V, spin_dt: S::A) -> S
         f
     }
 }
+
+macro_rules! persist_vector {
+    ($($name:ident),*) => {$(
+        impl Persist for $name {
+            fn put(&self, out: &mut Vec<u8>) {
+                self.0.put(out);
+            }
+            fn take(r: &mut Reader) -> crate::error::Result<Self> {
+                Ok($name(Persist::take(r)?))
+            }
+        }
+    )*};
+}
+
+persist_vector!(Vec2, Vec3);
+persist!([] Section { area, inertia, polar });
 
 #[cfg(test)]
 mod tests {

@@ -4,6 +4,7 @@
 
 use rayon::prelude::*;
 
+use crate::checkpoint::{persist, Persist, Reader};
 use crate::contact::linear::{Kinematics, LinearLaw, LinearParams};
 use crate::contact::{BallView, ContactOut, Stiffness, WallContacts, GRAIN};
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
@@ -261,3 +262,65 @@ pub(crate) fn sum_wall_forces<S: Space>(
         }
     }
 }
+
+impl Persist for WallMotion {
+    fn put(&self, out: &mut Vec<u8>) {
+        match *self {
+            WallMotion::Prescribed => 0u32.put(out),
+            WallMotion::Servo {
+                target_stress,
+                area,
+                relaxation,
+                max_speed,
+            } => {
+                1u32.put(out);
+                [target_stress, area, relaxation, max_speed].put(out);
+            }
+        }
+    }
+
+    fn take(r: &mut Reader) -> crate::error::Result<Self> {
+        match u32::take(r)? {
+            0 => Ok(WallMotion::Prescribed),
+            1 => {
+                let [target_stress, area, relaxation, max_speed] = Persist::take(r)?;
+                Ok(WallMotion::Servo {
+                    target_stress,
+                    area,
+                    relaxation,
+                    max_speed,
+                })
+            }
+            t => Err(crate::checkpoint::unknown_tag("wall motion", t)),
+        }
+    }
+}
+
+impl<V: Persist> Persist for Patch<V> {
+    fn put(&self, out: &mut Vec<u8>) {
+        match self {
+            Patch::Plane => 0u32.put(out),
+            Patch::Disk(radius) => {
+                1u32.put(out);
+                radius.put(out);
+            }
+            Patch::Box(half) => {
+                2u32.put(out);
+                half.put(out);
+            }
+        }
+    }
+
+    fn take(r: &mut Reader) -> crate::error::Result<Self> {
+        match u32::take(r)? {
+            0 => Ok(Patch::Plane),
+            1 => Ok(Patch::Disk(Persist::take(r)?)),
+            2 => Ok(Patch::Box(Persist::take(r)?)),
+            t => Err(crate::checkpoint::unknown_tag("wall patch", t)),
+        }
+    }
+}
+
+persist!([S: Space] Wall<S> {
+    point, normal, patch, velocity, motion, contact, force, stiffness, moved
+});

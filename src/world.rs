@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::ball::{BallSpec, Balls, Fixity};
+use crate::checkpoint::{Persist, Reader};
 use crate::contact::linear::{LinearPairs, LinearParams, LinearState, TooDeep};
 use crate::contact::parallel_bond::{
     BondFailure, BondPairs, BondParams, BondState, Bonds, BreakMode,
@@ -239,6 +240,71 @@ impl<S: Space> Clone for World<S> {
         // then the copy still runs correctly on rayon's global pool.
         let _ = w.set_threads(self.threads);
         w
+    }
+}
+
+crate::checkpoint::persist!([S: Space] Settings<S> {
+    gravity, local_damping, safety, fixed_dt, min_dt, max_dt, skin, linear
+});
+crate::checkpoint::persist!([S: Space] BondBreak<S> {
+    step, time, position, mode, balls, sigma, tau, on_joint
+});
+crate::checkpoint::persist!([S: Space] Scratch<S> { position, velocity, spin, force, moment, stiffness });
+crate::checkpoint::persist!([] FixedStiffness { sums, critical });
+
+/// Everything the next step reads; the stage timers start again and the thread count is the loader's.
+impl<S: Space> Persist for World<S> {
+    fn put(&self, out: &mut Vec<u8>) {
+        self.balls.put(out);
+        self.walls.put(out);
+        self.settings.put(out);
+        self.linear.put(out);
+        self.wall_contacts.put(out);
+        self.bonds.put(out);
+        self.joints.put(out);
+        self.reference.put(out);
+        self.skin.put(out);
+        self.scratch.put(out);
+        self.stiffness.put(out);
+        self.critical_dt.put(out);
+        self.limiting_ball.put(out);
+        self.dt.put(out);
+        self.max_speed.put(out);
+        self.time.put(out);
+        self.step.put(out);
+        self.stale.put(out);
+        self.breaks.put(out);
+    }
+
+    fn take(r: &mut Reader) -> Result<Self> {
+        let world = World {
+            balls: Persist::take(r)?,
+            walls: Persist::take(r)?,
+            settings: Persist::take(r)?,
+            linear: Persist::take(r)?,
+            wall_contacts: Persist::take(r)?,
+            bonds: Persist::take(r)?,
+            joints: Persist::take(r)?,
+            reference: Persist::take(r)?,
+            skin: Persist::take(r)?,
+            scratch: Persist::take(r)?,
+            stiffness: Persist::take(r)?,
+            critical_dt: Persist::take(r)?,
+            limiting_ball: Persist::take(r)?,
+            dt: Persist::take(r)?,
+            max_speed: Persist::take(r)?,
+            time: Persist::take(r)?,
+            step: Persist::take(r)?,
+            stale: Persist::take(r)?,
+            breaks: Persist::take(r)?,
+            times: StageTimes::default(),
+            threads: 0,
+            pool: None,
+            #[cfg(test)]
+            panic_in_step: false,
+        };
+        world.check_loaded()?;
+        Ok(world)
     }
 }
 
@@ -741,6 +807,63 @@ impl<S: Space> World<S> {
     /// Joint `k`'s side marks by ball index (JSC's up +1 and down -1; 0 for a ball added after the joint).
     pub fn side_marks(&self, k: usize) -> &[i8] {
         self.joints.marks(k)
+    }
+
+    /// The world as checkpoint bytes (see [`crate::checkpoint`]): loading them gives a world whose steps are
+    /// the same, bit for bit, as this one's.
+    pub fn checkpoint(&self) -> Vec<u8> {
+        crate::checkpoint::encode(self, S::DIM)
+    }
+
+    /// A world from checkpoint bytes, refused (the field `checkpoint` named) when they come from another
+    /// format version or dimension, are truncated or damaged, or describe an inconsistent state. It runs on
+    /// rayon's global pool until [`World::set_threads`] says otherwise; results do not depend on it.
+    pub fn from_checkpoint(bytes: &[u8]) -> Result<Self> {
+        crate::checkpoint::decode(bytes, S::DIM)
+    }
+
+    /// Writes [`World::checkpoint`] to `path` (through a temporary file renamed over it, so a crash mid-write
+    /// leaves an older file at `path` whole).
+    pub fn save(&self, path: &std::path::Path) -> Result<()> {
+        crate::checkpoint::write_file(path, &self.checkpoint())
+    }
+
+    /// Reads a world [`World::save`] wrote.
+    pub fn load(path: &std::path::Path) -> Result<Self> {
+        Self::from_checkpoint(&crate::checkpoint::read_file(path)?)
+    }
+
+    /// What a loaded state must satisfy for a step not to index out of bounds: every list as long as its
+    /// pairs, every pair, wall and joint index in range, every adjacency what its pairs give.
+    fn check_loaded(&self) -> Result<()> {
+        let n = self.balls.len();
+        let inconsistent =
+            |what: &str| Error::invalid("checkpoint", format!("inconsistent state: {what}"));
+        self.settings.validate()?;
+        for (name, ok) in [
+            ("linear contacts", self.linear.is_consistent(n)),
+            ("bonds", self.bonds.contacts.is_consistent(n)),
+            ("joint contacts", self.joints.contacts.is_consistent(n)),
+            (
+                "wall contacts",
+                self.wall_contacts.is_consistent(n, self.walls.len()),
+            ),
+        ] {
+            if !ok {
+                return Err(inconsistent(name));
+            }
+        }
+        let bonds = self.bonds.contacts.len();
+        if self.bonds.geometry.len() != bonds || self.bonds.intact.len() != bonds {
+            return Err(inconsistent("bond geometry"));
+        }
+        if !self.joints.is_consistent() {
+            return Err(inconsistent("joints"));
+        }
+        if self.reference.len() != n && !self.stale {
+            return Err(inconsistent("neighbour-list reference positions"));
+        }
+        Ok(())
     }
 
     /// Saves the world as a VTK frame (`.vtu`) for ParaView: see [`crate::vtk`].

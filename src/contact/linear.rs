@@ -261,3 +261,8 @@ impl<S: Space> PairModel<S> for LinearPairs<'_> {
         }
     }
 }
+
+crate::checkpoint::persist!([] LinearParams {
+    modulus, stiffness_ratio, friction, normal_damping, shear_damping
+});
+crate::checkpoint::persist!([S: Space] LinearState<S> { shear_force, normal, gap });

@@ -219,7 +219,7 @@ pub fn pair_pass<S: Space, M: PairModel<S>>(
 
 /// For each ball, the contacts it is side 1 of (a run of the list, which is sorted by pair) and the
 /// contacts it is side 2 of.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Adjacency {
     /// Contacts `owned[i]..owned[i + 1]` have ball `i` as side 1.
     owned: Vec<u32>,
@@ -288,6 +288,30 @@ pub struct PairContacts<St, S: Space> {
     pub state: Buffered<St>,
     pub out: Buffered<SecondOut<S>>,
     pub adjacency: Adjacency,
+}
+
+impl<St, S: Space> PairContacts<St, S> {
+    /// Whether a list (as a checkpoint gives it) can run over `balls` balls: sorted pairs `i < j` in range,
+    /// every column as long, the adjacency the pairs give (none for a list never built).
+    pub(crate) fn is_consistent(&self, balls: usize) -> bool {
+        let n = self.pairs.len();
+        let ordered = self
+            .pairs
+            .iter()
+            .all(|&(i, j)| i < j && (j as usize) < balls);
+        ordered
+            && self.pairs.windows(2).all(|w| w[0] < w[1])
+            && [
+                self.state.cur.len(),
+                self.state.nxt.len(),
+                self.out.cur.len(),
+                self.out.nxt.len(),
+            ]
+            .iter()
+            .all(|&len| len == n)
+            && (self.adjacency == Adjacency::from_pairs(balls, &self.pairs)
+                || n == 0 && self.adjacency == Adjacency::default())
+    }
 }
 
 impl<St: ContactState, S: Space> PairContacts<St, S> {
@@ -412,6 +436,33 @@ impl<S: Space> WallContacts<S> {
             out: Buffered::new(out),
             offsets,
         }
+    }
+
+    /// Whether a list (as a checkpoint gives it) can run over `balls` balls and `walls` walls.
+    pub(crate) fn is_consistent(&self, balls: usize, walls: usize) -> bool {
+        let n = self.ball.len();
+        let pairs: Vec<(u32, u32)> = self
+            .ball
+            .iter()
+            .copied()
+            .zip(self.wall.iter().copied())
+            .collect();
+        let in_range = pairs
+            .iter()
+            .all(|&(b, w)| (b as usize) < balls && (w as usize) < walls);
+        in_range
+            && self.wall.len() == n
+            && pairs.windows(2).all(|w| w[0] < w[1])
+            && [
+                self.state.cur.len(),
+                self.state.nxt.len(),
+                self.out.cur.len(),
+                self.out.nxt.len(),
+            ]
+            .iter()
+            .all(|&len| len == n)
+            && (n == 0 && self.offsets.is_empty()
+                || self.offsets == self.rebuilt(balls, pairs).offsets)
     }
 
     pub fn of(&self, ball: usize) -> std::ops::Range<usize> {
@@ -697,3 +748,13 @@ pub fn critical_dt<S: Space>(b: &Balls<S>, sums: &[BallStiffness]) -> (f64, usiz
         })
         .reduce(|| (f64::INFINITY, usize::MAX), min_dt)
 }
+
+use crate::checkpoint::{persist, Persist};
+
+persist!([S: Space] ContactOut<S> { force, moment1, moment2 });
+persist!([S: Space] SecondOut<S> { force, moment });
+persist!([] BallStiffness { kt, kr });
+persist!([T: Persist] Buffered<T> { cur, nxt });
+persist!([] Adjacency { owned, offsets, incoming });
+persist!([St: Persist, S: Space] PairContacts<St, S> { pairs, state, out, adjacency });
+persist!([S: Space] WallContacts<S> { ball, wall, state, out, offsets });

@@ -374,3 +374,14 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
         }
     }
 }
+
+use crate::checkpoint::{persist, persist_tag};
+
+persist!([] Strength { mean, std });
+persist!([] BondParams {
+    modulus, stiffness_ratio, radius_multiplier, tensile, cohesion, friction_angle
+});
+persist!([] BondGeometry { rbar, section, kn, ks, tensile, cohesion, tan_friction });
+persist!([S: Space] BondState<S> { normal_force, shear_force, twist, bending, normal });
+persist_tag!(BreakMode { Tension = 0, Shear = 1 });
+persist!([S: Space] Bonds<S> { contacts, geometry, intact, params, rng });

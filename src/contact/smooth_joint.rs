@@ -459,6 +459,17 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
     }
 }
 
+use crate::checkpoint::{persist, persist_tag};
+
+persist_tag!(ClosureUpdate { Exact = 0, Forward = 1 });
+persist!([] JointBond { tensile, cohesion, friction_angle, seed });
+persist!([] JointParams {
+    normal_stiffness, closure_rate, shear_stiffness, friction, dilation, radius_multiplier, bond, update
+});
+persist!([S: Space] SmoothJointState<S> {
+    normal, shear_force, normal_force, closure, gap, tensile, cohesion, joint, engaged, bonded
+});
+
 #[cfg(test)]
 mod tests {
     use super::*;

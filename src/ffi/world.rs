@@ -802,6 +802,49 @@ pub extern "C" fn rd_world_write_vtk(world: *const rd_world, path: *const c_char
     })
 }
 
+/// Saves the world to a checkpoint file at `path`: balls, walls, every contact with its history, bonds with
+/// their drawn strengths, joints with their side marks, the break log, time and step. rd_world_load of it
+/// continues bit for bit as this world would. RD_IO when the file cannot be written; the world is unchanged
+/// either way.
+#[no_mangle]
+pub extern "C" fn rd_world_save(world: *const rd_world, path: *const c_char) -> rd_status {
+    guard(|| {
+        let path = std::path::Path::new(c_str(path, "path")?);
+        dispatch!(AnyWorld, world_ref(world)?, w => w.save(path))
+            .map_err(|e| FfiError::new(rd_status::RD_IO, e.to_string()))
+    })
+}
+
+/// Creates a world from a checkpoint rd_world_save wrote, of the dimension the file names, with `threads` as
+/// in rd_world_new. RD_IO when the file cannot be read; RD_INVALID_ARGUMENT naming `checkpoint` when it is
+/// no checkpoint, from another format version, truncated or damaged. `*out` is NULL on failure. The
+/// parameters rd_world_set_smooth_joint set for joints added later are not in the file: set them again.
+#[no_mangle]
+pub extern "C" fn rd_world_load(
+    path: *const c_char,
+    threads: usize,
+    out: *mut *mut rd_world,
+) -> rd_status {
+    guard(|| {
+        new_handle(out, || {
+            let path = std::path::Path::new(c_str(path, "path")?);
+            let bytes = crate::checkpoint::read_file(path)
+                .map_err(|e| FfiError::new(rd_status::RD_IO, e.to_string()))?;
+            let inner = match crate::checkpoint::dimension(&bytes)? {
+                2 => AnyWorld::D2(loaded(&bytes, threads)?),
+                _ => AnyWorld::D3(loaded(&bytes, threads)?),
+            };
+            Ok(rd_world::new(inner))
+        })
+    })
+}
+
+fn loaded<S: Space>(bytes: &[u8], threads: usize) -> Result<World<S>> {
+    let mut w = World::from_checkpoint(bytes)?;
+    w.set_threads(threads)?;
+    Ok(w)
+}
+
 /// Simulated time [s].
 #[no_mangle]
 pub extern "C" fn rd_world_time(world: *const rd_world, out: *mut f64) -> rd_status {
