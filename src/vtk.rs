@@ -311,3 +311,46 @@ fn save(path: &Path, text: &str) -> Result<()> {
 pub fn write<S: Space>(world: &World<S>, path: &Path) -> Result<()> {
     save(path, &grid_text(&frame(world)))
 }
+
+/// A running world as a test's progress callback sees it: enough to save a frame of it, whatever its
+/// dimension.
+pub trait Frame {
+    fn write_vtk(&self, path: &Path) -> Result<()>;
+    /// Simulated time [s], the frame's place in a series.
+    fn time(&self) -> f64;
+}
+
+impl<S: Space> Frame for World<S> {
+    fn write_vtk(&self, path: &Path) -> Result<()> {
+        write(self, path)
+    }
+
+    fn time(&self) -> f64 {
+        World::time(self)
+    }
+}
+
+/// Writes a ParaView series (`.pvd`) of `frames`: each frame's simulated time and its file, named relative to
+/// the series' directory.
+pub fn write_series(path: &Path, frames: &[(f64, String)]) -> Result<()> {
+    let mut out = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" \
+         byte_order=\"LittleEndian\">\n<Collection>\n",
+    );
+    for (time, file) in frames {
+        out.push_str(&format!(
+            "<DataSet timestep=\"{time:e}\" part=\"0\" file=\"{}\"/>\n",
+            escape(file)
+        ));
+    }
+    out.push_str("</Collection>\n</VTKFile>\n");
+    save(path, &out)
+}
+
+/// `text` with the characters XML reserves in an attribute escaped.
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('"', "&quot;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}

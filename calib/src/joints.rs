@@ -166,7 +166,7 @@ impl JointTest {
                 progress.finish();
                 phase = p.test;
             }
-            progress.update(describe(p.test, &p));
+            progress.point(p.test, &p, describe);
         })
         .map_err(joint_failure)?;
         progress.finish();
@@ -248,7 +248,7 @@ fn shear_one_rule<S: Space>(
             .map_or(format!("shear {rule}"), |&s| {
                 format!("shear {rule} {}", nominal_mpa(s))
             });
-        progress.update(describe_shear(&label, &p));
+        progress.point(&label, &p, describe_shear);
     })
     .map_err(joint_failure)?;
     progress.finish();

@@ -95,6 +95,12 @@ struct MeasureArgs {
     /// Shear: the velocity of the upper box, e.g. "0.1 m/s" [default: the kernel's].
     #[arg(long)]
     shear_velocity: Option<String>,
+    /// Save VTK frames of the running test here (`.vtu`, with a `.pvd` series per test for ParaView).
+    #[arg(long)]
+    vtk: Option<PathBuf>,
+    /// With --vtk: a frame every this many recorded points of the curve.
+    #[arg(long, default_value_t = 20)]
+    vtk_every: u64,
 }
 
 fn main() -> ExitCode {
@@ -149,11 +155,20 @@ fn run_calibrate(args: &CalibrateArgs) -> Result<(), Failure> {
 fn run_measure(args: &MeasureArgs) -> Result<(), Failure> {
     let request = request(args)?;
     // Made before the run so that a bad directory fails in a second, not after minutes of simulation.
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| Failure::Input(format!("out: cannot create {}: {e}", dir.display())))?;
+    for (name, dir) in [("out", &args.out), ("vtk", &args.vtk)] {
+        if let Some(dir) = dir {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                Failure::Input(format!("{name}: cannot create {}: {e}", dir.display()))
+            })?;
+        }
+    }
+    if args.vtk_every == 0 {
+        return Err(Failure::Input("vtk-every: must be at least 1".into()));
     }
     let mut progress = ProgressLine::stderr();
+    if let Some(dir) = &args.vtk {
+        progress = progress.with_frames(dir.clone(), args.vtk_every);
+    }
     let output = measure::measure(&request, &mut progress)?;
     if let Some(dir) = &args.out {
         let written = report::write_files(dir, &output)?;

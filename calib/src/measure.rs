@@ -345,7 +345,7 @@ fn ucs<S: Space>(
 ) -> Result<TestRun, Failure> {
     let run = |label: &'static str, l: &LoadingOptions, p: &mut ProgressLine| {
         let result =
-            uniaxial(specimen, l, &mut |x| p.update(describe(label, &x))).map_err(run_failure);
+            uniaxial(specimen, l, &mut |x| p.point(label, &x, describe)).map_err(run_failure);
         p.finish();
         result
     };
@@ -394,7 +394,7 @@ fn triaxial_runs<S: Space>(
         let label = confining.get(run).map_or("triaxial".to_string(), |&s3| {
             format!("triaxial {}", nominal_mpa(s3))
         });
-        progress.update(describe(&label, &p));
+        progress.point(&label, &p, describe);
     })
     .map_err(run_failure)?;
     progress.finish();
@@ -428,7 +428,7 @@ fn brazilian_run<S: Space>(
     progress: &mut ProgressLine,
 ) -> Result<TestRun, Failure> {
     let result = brazilian(specimen, loading, &mut |p| {
-        progress.update(describe("brazilian", &p))
+        progress.point("brazilian", &p, describe)
     })
     .map_err(run_failure)?;
     progress.finish();

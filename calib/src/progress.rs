@@ -1,8 +1,10 @@
 //! The progress line on stderr. A terminal gets one line rewritten in place; a log (stderr redirected) gets a
 //! plain line at most every few seconds, so a run of minutes leaves a readable trace instead of thousands of
-//! carriage returns.
+//! carriage returns. The same callback saves VTK frames of the running test when asked (`--vtk`).
 
+use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use rockdem::lab::Progress;
@@ -20,6 +22,41 @@ pub struct ProgressLine {
     open: bool,
     /// Length of the line on screen, so a shorter one can blank its tail.
     shown_len: usize,
+    frames: Option<Frames>,
+}
+
+/// Every `every`-th progress point of each test saved as a VTK frame in `dir`, with a `.pvd` series per test
+/// rewritten after each frame, so a run killed midway leaves a series ParaView opens.
+struct Frames {
+    dir: PathBuf,
+    every: u64,
+    /// By test label: points seen, and the frames written (simulated time, file name).
+    series: BTreeMap<String, (u64, Vec<(f64, String)>)>,
+}
+
+impl Frames {
+    fn record(&mut self, label: &str, p: &Progress) -> rockdem::Result<()> {
+        let name = file_stem(label);
+        let (seen, frames) = self.series.entry(name.clone()).or_default();
+        *seen += 1;
+        if (*seen - 1) % self.every != 0 {
+            return Ok(());
+        }
+        let file = format!("{name}_{:05}.vtu", frames.len());
+        p.world.write_vtk(&self.dir.join(&file))?;
+        frames.push((p.world.time(), file));
+        rockdem::vtk::write_series(&self.dir.join(format!("{name}.pvd")), frames)
+    }
+}
+
+/// A test label as a file name: `shear jsc 1 MPa` -> `shear_jsc_1_mpa`.
+fn file_stem(label: &str) -> String {
+    let words: Vec<String> = label
+        .split(|c: char| !c.is_ascii_alphanumeric() && c != '.')
+        .filter(|w| !w.is_empty())
+        .map(str::to_ascii_lowercase)
+        .collect();
+    words.join("_")
 }
 
 impl ProgressLine {
@@ -30,7 +67,32 @@ impl ProgressLine {
             pending: None,
             open: false,
             shown_len: 0,
+            frames: None,
         }
+    }
+
+    /// Saves every `every`-th progress point of each test as a VTK frame in `dir` (which must exist).
+    pub fn with_frames(self, dir: PathBuf, every: u64) -> Self {
+        ProgressLine {
+            frames: Some(Frames {
+                dir,
+                every: every.max(1),
+                series: BTreeMap::new(),
+            }),
+            ..self
+        }
+    }
+
+    /// Shows `label`'s progress `p` (its text made by `describe`), and saves a frame of it where asked. A frame
+    /// that cannot be written stops the frames with a note, not the test.
+    pub fn point(&mut self, label: &str, p: &Progress, describe: fn(&str, &Progress) -> String) {
+        if let Some(frames) = &mut self.frames {
+            if let Err(e) = frames.record(label, p) {
+                self.frames = None;
+                self.note(&format!("vtk: {e}; no more frames"));
+            }
+        }
+        self.update(describe(label, p));
     }
 
     /// A line of its own (a stage starting or ending), after closing the line being rewritten.
@@ -39,7 +101,7 @@ impl ProgressLine {
         write_stderr(&format!("{text}\n"));
     }
 
-    pub fn update(&mut self, text: String) {
+    fn update(&mut self, text: String) {
         let every = if self.terminal {
             TERMINAL_EVERY
         } else {

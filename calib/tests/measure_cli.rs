@@ -94,6 +94,9 @@ fn bad_options_are_refused_naming_them() {
     );
     let bad_rate = ["--strain-rate", "0.1 mm"];
     assert_refused(&measure("ucs", &micro, &bad_rate), "strain-rate");
+    let frames = dir.join("frames");
+    let no_frames = ["--vtk", frames.to_str().unwrap(), "--vtk-every", "0"];
+    assert_refused(&measure("ucs", &micro, &no_frames), "vtk-every");
 }
 
 fn json_of(out: &Output) -> Value {
@@ -114,6 +117,7 @@ fn a_small_ucs_run_reports_the_macro_properties_and_writes_its_files() {
     let dir = scratch("ucs");
     let micro = write_micro(&dir, &small_2d());
     let files = dir.join("out");
+    let frames = dir.join("frames");
     let args = [
         "--dim",
         "2",
@@ -121,6 +125,10 @@ fn a_small_ucs_run_reports_the_macro_properties_and_writes_its_files() {
         "--rate-check",
         "--out",
         files.to_str().unwrap(),
+        "--vtk",
+        frames.to_str().unwrap(),
+        "--vtk-every",
+        "5",
     ];
     let v = json_of(&measure("ucs", &micro, &args));
     assert_eq!(
@@ -153,6 +161,52 @@ fn a_small_ucs_run_reports_the_macro_properties_and_writes_its_files() {
     assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
     let saved: Value = serde_json::from_str(&read(&files, "result.json")).unwrap();
     assert_eq!(saved["ucs_pa"], v["ucs_pa"]);
+
+    // A frame every 5 recorded points (the curve's first point is the start, not a recorded one), listed in
+    // the series with rising times.
+    let records = csv.lines().count() - 2;
+    let series = read(&frames, "ucs.pvd");
+    let listed: Vec<(f64, &str)> = series
+        .lines()
+        .filter(|l| l.starts_with("<DataSet"))
+        .map(|l| {
+            let attribute = |name: &str| {
+                l.split(&format!("{name}=\""))
+                    .nth(1)
+                    .unwrap()
+                    .split('"')
+                    .next()
+                    .unwrap()
+            };
+            (attribute("timestep").parse().unwrap(), attribute("file"))
+        })
+        .collect();
+    assert_eq!(
+        listed.len(),
+        records.div_ceil(5),
+        "{records} points recorded"
+    );
+    assert!(
+        listed.windows(2).all(|w| w[0].0 < w[1].0),
+        "times do not rise"
+    );
+    // Each frame holds every ball (the platens' corners are points too).
+    let balls = positive(&v, "balls") as usize;
+    for (_, file) in &listed {
+        let frame = read(&frames, file);
+        let points: usize = frame
+            .split("NumberOfPoints=\"")
+            .nth(1)
+            .and_then(|t| t.split('"').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0);
+        assert!(
+            points >= balls && frame.contains("Name=\"radius\""),
+            "{file}"
+        );
+    }
+    let half = read(&frames, "ucs_at_half_rate.pvd");
+    assert!(half.contains("ucs_at_half_rate_00000.vtu"), "{half}");
 }
 
 /// The 3D path from the command line: Table 2's cylinder at 20 x 40 mm (about 300 balls) packed in its

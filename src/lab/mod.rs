@@ -61,14 +61,15 @@ impl LoadingOptions {
     }
 }
 
-/// A test's progress, for a host's progress line.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Progress {
+/// A test's progress, for a host's progress line, with the running world for a host that saves frames of it.
+#[derive(Clone, Copy)]
+pub struct Progress<'a> {
     pub test: &'static str,
     pub step: u64,
     pub strain: f64,
     pub stress: f64,
     pub peak: f64,
+    pub world: &'a dyn crate::vtk::Frame,
 }
 
 /// One recorded point: axial strain (compression positive), the platens' mean force, lateral strain
@@ -322,6 +323,7 @@ pub(crate) fn compress<S: Space>(
             strain,
             stress: force / stress_of,
             peak: peak.force / stress_of,
+            world,
         });
         // While the platens speed up the specimen is still seating, and a bond it breaks is one left near its
         // strength by the release: not failure.

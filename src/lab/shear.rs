@@ -374,6 +374,7 @@ fn shear_run<S: Space>(
             strain: displacement,
             stress: point.shear_stress,
             peak,
+            world: &world,
         });
         if displacement >= total {
             break;
