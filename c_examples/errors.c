@@ -189,6 +189,33 @@ static void joints(rd_world *world) {
            "rd_world_get_joint_contacts(count NULL)");
 }
 
+#ifdef __cplusplus
+static const char *specimen_path = "/tmp/rockdem-errors-cpp.rds";
+#else
+static const char *specimen_path = "/tmp/rockdem-errors-c.rds";
+#endif
+
+/* A specimen saved and loaded back reports the same genesis; its file is not a world's. */
+static void saved_specimen(const rd_specimen *specimen) {
+    rd_specimen *copy = NULL;
+    rd_world *world = NULL;
+    rd_genesis_report made, loaded;
+    made.struct_size = sizeof made;
+    loaded.struct_size = sizeof loaded;
+    expect(rd_specimen_save(specimen, NULL), RD_NULL_ARGUMENT, "path is NULL", "rd_specimen_save(NULL)");
+    expect(rd_specimen_save(specimen, specimen_path), RD_OK, NULL, "rd_specimen_save");
+    expect(rd_specimen_load(specimen_path, 1, &copy), RD_OK, NULL, "rd_specimen_load");
+    expect(rd_specimen_report(specimen, &made), RD_OK, NULL, "rd_specimen_report");
+    expect(rd_specimen_report(copy, &loaded), RD_OK, NULL, "rd_specimen_report(loaded)");
+    expect_true(made.balls == loaded.balls && made.bonds == loaded.bonds && made.porosity == loaded.porosity,
+                "the loaded specimen is the saved one");
+    expect(rd_world_load(specimen_path, 1, &world), RD_INVALID_ARGUMENT, "a specimen checkpoint",
+           "rd_world_load(a specimen's file)");
+    expect_true(world == NULL, "a refused rd_world_load hands back NULL");
+    rd_specimen_free(copy);
+    remove(specimen_path);
+}
+
 /* A few balls are enough: every refusal below comes before any loading. */
 static const char *tiny_micro = "[micro]\nD_min = \"1 mm\"\nm_r = 1.5\nE_c = \"1.2 GPa\"\nk_r = 2.5\n"
                                 "Ebar_c = \"1.2 GPa\"\nkbar_r = 2.5\nmu = 0.5\n"
@@ -243,6 +270,7 @@ static void joint_tests(void) {
     joint.ks = 0.0;
     expect(rd_test_closure(specimen, &joint, NULL, &closure_result), RD_INVALID_ARGUMENT, "joint.ks",
            "rd_test_closure(ks 0)");
+    saved_specimen(specimen);
     rd_specimen_free(specimen);
     rd_micro_free(micro);
 }

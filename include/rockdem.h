@@ -1006,6 +1006,23 @@ rd_status rd_specimen_generate_disc(const rd_micro *micro,
                                     rd_specimen **out);
 
 /**
+ * Saves the specimen (its world, genesis report and shape) to a checkpoint file at `path`, so a host or a
+ * calibration that tests one specimen many times makes it once. RD_IO when the file cannot be written.
+ */
+rd_status rd_specimen_save(const rd_specimen *specimen,
+                           const char *path);
+
+/**
+ * Creates a specimen from a file rd_specimen_save wrote, with `threads` as in rd_world_new; its tests give
+ * the same results, bit for bit, as the saved specimen's. RD_IO when the file cannot be read;
+ * RD_INVALID_ARGUMENT naming `checkpoint` when it is no specimen checkpoint (a world's, say), from another
+ * format version, truncated or damaged. `*out` is NULL on failure.
+ */
+rd_status rd_specimen_load(const char *path,
+                           size_t threads,
+                           rd_specimen **out);
+
+/**
  * Frees a specimen; NULL is a no-op.
  */
 void rd_specimen_free(rd_specimen *specimen);

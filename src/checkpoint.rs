@@ -12,8 +12,15 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// What the first eight bytes of a checkpoint read.
-const MAGIC: &[u8; 8] = b"RDMCHKPT";
+/// A value saved as a checkpoint file of its own, told apart from the other kinds by its first eight bytes.
+pub trait Checkpoint: Persist {
+    const MAGIC: &'static [u8; 8];
+    /// What the value is, for messages ("world", "specimen").
+    const WHAT: &'static str;
+}
+
+/// The first eight bytes of each kind of checkpoint, to name a file of the wrong kind.
+const KINDS: [(&[u8; 8], &str); 2] = [(b"RDMWORLD", "world"), (b"RDMSPECI", "specimen")];
 /// Raised whenever the layout of any persisted type changes; a file of another version is refused.
 pub const FORMAT_VERSION: u32 = 1;
 /// Magic, version, dimension, payload length, checksum.
@@ -206,11 +213,11 @@ fn checksum(bytes: &[u8]) -> u64 {
 }
 
 /// `value` as a checkpoint of a `dim`-dimensional scene.
-pub(crate) fn encode<T: Persist>(value: &T, dim: usize) -> Vec<u8> {
+pub(crate) fn encode<T: Checkpoint>(value: &T, dim: usize) -> Vec<u8> {
     let mut payload = vec![];
     value.put(&mut payload);
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(T::MAGIC);
     FORMAT_VERSION.put(&mut out);
     (dim as u32).put(&mut out);
     payload.len().put(&mut out);
@@ -219,12 +226,22 @@ pub(crate) fn encode<T: Persist>(value: &T, dim: usize) -> Vec<u8> {
     out
 }
 
-/// The dimension a checkpoint's header names, or why the bytes are no checkpoint this version reads.
-pub(crate) fn dimension(bytes: &[u8]) -> Result<usize> {
-    if bytes.len() < HEADER_LEN || &bytes[..8] != MAGIC {
+/// The dimension a checkpoint of a `T` names in its header, or why the bytes are no such checkpoint this
+/// version reads.
+pub(crate) fn dimension<T: Checkpoint>(bytes: &[u8]) -> Result<usize> {
+    let mark = bytes.get(..8).filter(|_| bytes.len() >= HEADER_LEN);
+    if mark != Some(T::MAGIC.as_slice()) {
+        let other = KINDS
+            .iter()
+            .find(|(magic, _)| mark == Some(magic.as_slice()));
         return Err(Error::invalid(
             "checkpoint",
-            "not a rockdem checkpoint (its first bytes are not the checkpoint mark)",
+            match other {
+                Some((_, what)) => format!("a {what} checkpoint, loaded as a {}", T::WHAT),
+                None => {
+                    "not a rockdem checkpoint (its first bytes are not the checkpoint mark)".into()
+                }
+            },
         ));
     }
     let mut r = Reader {
@@ -243,8 +260,8 @@ pub(crate) fn dimension(bytes: &[u8]) -> Result<usize> {
 }
 
 /// The value a checkpoint holds, checked against its header: format, dimension, length and checksum.
-pub(crate) fn decode<T: Persist>(bytes: &[u8], dim: usize) -> Result<T> {
-    let found = dimension(bytes)?;
+pub(crate) fn decode<T: Checkpoint>(bytes: &[u8], dim: usize) -> Result<T> {
+    let found = dimension::<T>(bytes)?;
     if found != dim {
         return Err(Error::invalid(
             "checkpoint",
@@ -276,7 +293,17 @@ pub(crate) fn decode<T: Persist>(bytes: &[u8], dim: usize) -> Result<T> {
     Ok(value)
 }
 
-pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+/// Writes `value`, a `dim`-dimensional scene's, to `path`.
+pub(crate) fn save<T: Checkpoint>(value: &T, dim: usize, path: &Path) -> Result<()> {
+    write_file(path, &encode(value, dim))
+}
+
+/// Reads the `dim`-dimensional `T` [`save`] wrote to `path`.
+pub(crate) fn load<T: Checkpoint>(path: &Path, dim: usize) -> Result<T> {
+    decode(&read_file(path)?, dim)
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     // Written beside the target and renamed over it, so a crash mid-write leaves the old checkpoint whole.
     let partial = path.with_extension("partial");
     std::fs::write(&partial, bytes)

@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use crate::ball::BallSpec;
+use crate::checkpoint::{persist, Persist, Reader};
 use crate::contact::linear::LinearParams;
 use crate::contact::parallel_bond::{BondParams, Strength};
 use crate::error::{Error, Result};
@@ -375,6 +376,70 @@ pub struct Specimen<S: Space> {
     pub world: World<S>,
     pub report: GenesisReport,
     pub shape: SpecimenShape,
+}
+
+impl<S: Space> Specimen<S> {
+    /// Writes the specimen (its world, report and shape) to `path`, for a calibration or a host that builds a
+    /// specimen once and tests it many times (see [`World::save`]).
+    pub fn save(&self, path: &std::path::Path) -> Result<()> {
+        crate::checkpoint::save(self, S::DIM, path)
+    }
+
+    /// Reads a specimen [`Specimen::save`] wrote; its tests give the same bits as the saved one's.
+    pub fn load(path: &std::path::Path) -> Result<Self> {
+        crate::checkpoint::load(path, S::DIM)
+    }
+}
+
+persist!([S: Space] Specimen<S> { world, report, shape });
+persist!([] GenesisReport {
+    balls, porosity, target_porosity, coordination, floaters_grown, floaters_removed, isotropic_stress,
+    bonds, steps, wall_s
+});
+
+impl<S: Space> crate::checkpoint::Checkpoint for Specimen<S> {
+    const MAGIC: &'static [u8; 8] = b"RDMSPECI";
+    const WHAT: &'static str = "specimen";
+}
+
+impl Persist for SpecimenShape {
+    fn put(&self, out: &mut Vec<u8>) {
+        let (tag, sizes) = match *self {
+            SpecimenShape::Cylinder { diameter, height } => (0u32, [diameter, height, 0.0]),
+            SpecimenShape::Prism {
+                width,
+                depth,
+                height,
+            } => (1, [width, depth, height]),
+            SpecimenShape::Disc {
+                diameter,
+                thickness,
+            } => (2, [diameter, thickness, 0.0]),
+        };
+        tag.put(out);
+        sizes.put(out);
+    }
+
+    fn take(r: &mut Reader) -> Result<Self> {
+        let tag = u32::take(r)?;
+        let [a, b, c] = <[f64; 3]>::take(r)?;
+        match tag {
+            0 => Ok(SpecimenShape::Cylinder {
+                diameter: a,
+                height: b,
+            }),
+            1 => Ok(SpecimenShape::Prism {
+                width: a,
+                depth: b,
+                height: c,
+            }),
+            2 => Ok(SpecimenShape::Disc {
+                diameter: a,
+                thickness: b,
+            }),
+            t => Err(crate::checkpoint::unknown_tag("specimen shape", t)),
+        }
+    }
 }
 
 /// A packed assembly in its vessel, isotropic stress installed and floaters handled, before any bond: what

@@ -252,6 +252,11 @@ crate::checkpoint::persist!([S: Space] BondBreak<S> {
 crate::checkpoint::persist!([S: Space] Scratch<S> { position, velocity, spin, force, moment, stiffness });
 crate::checkpoint::persist!([] FixedStiffness { sums, critical });
 
+impl<S: Space> crate::checkpoint::Checkpoint for World<S> {
+    const MAGIC: &'static [u8; 8] = b"RDMWORLD";
+    const WHAT: &'static str = "world";
+}
+
 /// Everything the next step reads; the stage timers start again and the thread count is the loader's.
 impl<S: Space> Persist for World<S> {
     fn put(&self, out: &mut Vec<u8>) {
@@ -825,12 +830,12 @@ impl<S: Space> World<S> {
     /// Writes [`World::checkpoint`] to `path` (through a temporary file renamed over it, so a crash mid-write
     /// leaves an older file at `path` whole).
     pub fn save(&self, path: &std::path::Path) -> Result<()> {
-        crate::checkpoint::write_file(path, &self.checkpoint())
+        crate::checkpoint::save(self, S::DIM, path)
     }
 
     /// Reads a world [`World::save`] wrote.
     pub fn load(path: &std::path::Path) -> Result<Self> {
-        Self::from_checkpoint(&crate::checkpoint::read_file(path)?)
+        crate::checkpoint::load(path, S::DIM)
     }
 
     /// What a loaded state must satisfy for a step not to index out of bounds: every list as long as its

@@ -171,3 +171,45 @@ fn mutated_checkpoints_never_panic() {
     println!("{tries} mutated checkpoints: {refused} refused, {loaded} loaded, {stepped} of them stepped");
     assert_eq!(refused + loaded, tries);
 }
+
+/// A specimen saved and loaded back tests as the one it was saved from, bit for bit (a calibration builds a
+/// specimen once); a specimen's file is not a world's.
+#[test]
+fn a_saved_specimen_tests_like_the_one_it_was_saved_from() {
+    use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
+    use rockdem::lab::{uniaxial, LoadingOptions};
+    use rockdem::micro::MicroParams;
+    let table2 =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/examples/table2.toml");
+    let mut m = MicroParams::from_path(&table2).unwrap();
+    m.porosity = 0.18;
+    m.specimen.diameter = Some(0.02);
+    m.specimen.height = 0.04;
+    let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+    let made =
+        generate::<D2>(&Material::from_micro(&m), shape, &GenesisOptions::default()).unwrap();
+    let dir = std::env::temp_dir().join(format!("rockdem-specimen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("specimen.rds");
+    made.save(&path).unwrap();
+    let loaded = Specimen::<D2>::load(&path).unwrap();
+    assert_eq!(loaded.report, made.report);
+    assert_eq!(loaded.shape, made.shape);
+    let test = |s: &Specimen<D2>| uniaxial(s, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    let (a, b) = (test(&made), test(&loaded));
+    println!(
+        "{} balls: UCS {:.4e} Pa and E {:.4e} Pa from both",
+        made.report.balls, a.ucs, a.young_modulus
+    );
+    assert_eq!(a.ucs.to_bits(), b.ucs.to_bits());
+    assert_eq!(a.young_modulus.to_bits(), b.young_modulus.to_bits());
+    assert_eq!(a.curve.len(), b.curve.len());
+    let as_world = World::<D2>::load(&path).err().expect("refused");
+    assert!(
+        as_world
+            .to_string()
+            .contains("a specimen checkpoint, loaded as a world"),
+        "{as_world}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

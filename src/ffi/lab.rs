@@ -5,7 +5,7 @@
 
 use std::ffi::{c_char, c_void};
 
-use super::world::{rd_world, AnyWorld};
+use super::world::{checkpoint_bytes, io_error, rd_world, AnyWorld};
 use super::{
     array_in, array_out, borrow, c_str, dispatch, free_handle, guard, new_handle, rd_status,
     struct_size, versioned_in, versioned_out, versioned_slot, FfiResult, Versioned,
@@ -121,6 +121,45 @@ pub extern "C" fn rd_specimen_generate_disc(
     out: *mut *mut rd_specimen,
 ) -> rd_status {
     guard(|| generate_specimen(micro, dim, threads, true, out))
+}
+
+/// Saves the specimen (its world, genesis report and shape) to a checkpoint file at `path`, so a host or a
+/// calibration that tests one specimen many times makes it once. RD_IO when the file cannot be written.
+#[no_mangle]
+pub extern "C" fn rd_specimen_save(specimen: *const rd_specimen, path: *const c_char) -> rd_status {
+    guard(|| {
+        let path = std::path::Path::new(c_str(path, "path")?);
+        dispatch!(AnySpecimen, specimen_ref(specimen, "specimen")?, s => s.save(path))
+            .map_err(io_error)
+    })
+}
+
+/// Creates a specimen from a file rd_specimen_save wrote, with `threads` as in rd_world_new; its tests give
+/// the same results, bit for bit, as the saved specimen's. RD_IO when the file cannot be read;
+/// RD_INVALID_ARGUMENT naming `checkpoint` when it is no specimen checkpoint (a world's, say), from another
+/// format version, truncated or damaged. `*out` is NULL on failure.
+#[no_mangle]
+pub extern "C" fn rd_specimen_load(
+    path: *const c_char,
+    threads: usize,
+    out: *mut *mut rd_specimen,
+) -> rd_status {
+    guard(|| {
+        new_handle(out, || {
+            let bytes = checkpoint_bytes(path)?;
+            let inner = match crate::checkpoint::dimension::<Specimen<D2>>(&bytes)? {
+                2 => AnySpecimen::D2(loaded(&bytes, threads)?),
+                _ => AnySpecimen::D3(loaded(&bytes, threads)?),
+            };
+            Ok(rd_specimen { inner })
+        })
+    })
+}
+
+fn loaded<S: Space>(bytes: &[u8], threads: usize) -> crate::Result<Specimen<S>> {
+    let mut s: Specimen<S> = crate::checkpoint::decode(bytes, S::DIM)?;
+    s.world.set_threads(threads)?;
+    Ok(s)
 }
 
 /// Frees a specimen; NULL is a no-op.

@@ -810,9 +810,18 @@ pub extern "C" fn rd_world_write_vtk(world: *const rd_world, path: *const c_char
 pub extern "C" fn rd_world_save(world: *const rd_world, path: *const c_char) -> rd_status {
     guard(|| {
         let path = std::path::Path::new(c_str(path, "path")?);
-        dispatch!(AnyWorld, world_ref(world)?, w => w.save(path))
-            .map_err(|e| FfiError::new(rd_status::RD_IO, e.to_string()))
+        dispatch!(AnyWorld, world_ref(world)?, w => w.save(path)).map_err(io_error)
     })
+}
+
+/// A file that could not be written or read: RD_IO.
+pub(crate) fn io_error(e: crate::Error) -> FfiError {
+    FfiError::new(rd_status::RD_IO, e.to_string())
+}
+
+/// The bytes of the checkpoint file at `path`.
+pub(crate) fn checkpoint_bytes(path: *const c_char) -> FfiResult<Vec<u8>> {
+    crate::checkpoint::read_file(std::path::Path::new(c_str(path, "path")?)).map_err(io_error)
 }
 
 /// Creates a world from a checkpoint rd_world_save wrote, of the dimension the file names, with `threads` as
@@ -827,10 +836,9 @@ pub extern "C" fn rd_world_load(
 ) -> rd_status {
     guard(|| {
         new_handle(out, || {
-            let path = std::path::Path::new(c_str(path, "path")?);
-            let bytes = crate::checkpoint::read_file(path)
-                .map_err(|e| FfiError::new(rd_status::RD_IO, e.to_string()))?;
-            let inner = match crate::checkpoint::dimension(&bytes)? {
+            let bytes = checkpoint_bytes(path)?;
+            // The header's mark is the same for both dimensions; it names the dimension.
+            let inner = match crate::checkpoint::dimension::<World<D2>>(&bytes)? {
                 2 => AnyWorld::D2(loaded(&bytes, threads)?),
                 _ => AnyWorld::D3(loaded(&bytes, threads)?),
             };
