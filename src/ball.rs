@@ -70,6 +70,28 @@ macro_rules! per_ball_arrays {
     };
 }
 
+/// A ball may stand at most this many of its radii from the origin: two balls that far apart span about
+/// 1e12 neighbour cells, within what the cell grid indexes (1e15), and the contacts of balls so far out are
+/// already past what double precision resolves.
+const MAX_REACH_IN_RADII: f64 = 1e12;
+
+/// `x` as a ball of `radius` may stand: finite and within reach of the origin. Refused here rather than at the
+/// next step, whose grid could not hold it.
+pub(crate) fn position_in_reach<V: Vector>(x: V, radius: f64) -> Result<V> {
+    let x = finite_vector("ball.position", x)?;
+    let reach = MAX_REACH_IN_RADII * radius;
+    if x.max_abs() > reach {
+        return Err(Error::invalid(
+            "ball.position",
+            format!(
+                "{x:?} lies more than {MAX_REACH_IN_RADII:e} radii ({reach:e} m) from the origin: \
+                 double precision cannot resolve its contacts there"
+            ),
+        ));
+    }
+    Ok(x)
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct Balls<S: Space> {
     pub id: Vec<u64>,
@@ -108,10 +130,10 @@ impl<S: Space> Balls<S> {
     }
 
     pub fn validate(spec: &BallSpec<S>) -> Result<()> {
-        finite_vector("ball.position", spec.position)?;
+        positive("ball.radius", spec.radius)?;
+        position_in_reach(spec.position, spec.radius)?;
         finite_vector("ball.velocity", spec.velocity)?;
         finite_vector("ball.spin", spec.spin)?;
-        positive("ball.radius", spec.radius)?;
         positive("ball.density", spec.density)?;
         Ok(())
     }

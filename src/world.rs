@@ -506,7 +506,7 @@ impl<S: Space> World<S> {
 
     pub fn set_position(&mut self, id: u64, x: S::V) -> Result<()> {
         let i = self.balls.index_of(id)?;
-        self.balls.position[i] = finite_vector("ball.position", x)?;
+        self.balls.position[i] = crate::ball::position_in_reach(x, self.balls.radius[i])?;
         self.stale = true;
         Ok(())
     }

@@ -397,17 +397,30 @@ fn bad_genesis_options_are_refused() {
     }
 }
 
-/// Balls finite but absurdly far apart: the neighbour grid refuses the extent, naming the positions, and the
-/// world keeps its state (the cell count used to overflow and panic).
+/// A ball finite but absurdly far out (more than 1e12 radii from the origin) is refused when added or moved
+/// there, naming its position, and the world keeps its state. (The neighbour grid's cell count used to overflow
+/// and panic; then the grid refused such a scene, but only at the next step, after the ball was in: the C ABI
+/// fuzzing found the world left failing every step.)
 fn huge_extent_refused<S: Space>() {
     let mut w = World::<S>::new(Settings::default()).unwrap();
-    for x in [-1e200, 0.0, 1e200] {
-        w.add_ball(BallSpec::new(unit::<S>(0) * x, 0.01, 2650.0))
-            .unwrap();
+    let id = w
+        .add_ball(BallSpec::new(S::V::zero(), 0.01, 2650.0))
+        .unwrap();
+    for x in [-1e200, 1e200, 1.1e10] {
+        let far = w.add_ball(BallSpec::new(unit::<S>(0) * x, 0.01, 2650.0));
+        assert_field("a ball 1e200 m out", far, "ball.position");
+        assert_field(
+            "a ball moved 1e200 m out",
+            w.set_position(id, unit::<S>(0) * x),
+            "ball.position",
+        );
     }
-    assert_field("balls 1e200 m apart", w.cycle(1), "ball.position");
-    assert_eq!(w.steps(), 0);
-    assert_eq!(w.balls().position[2], unit::<S>(0) * 1e200);
+    assert_eq!(w.balls().len(), 1);
+    assert_eq!(w.balls().position[0], S::V::zero());
+    // 1e12 radii out is still in reach, and steps.
+    w.add_ball(BallSpec::new(unit::<S>(0) * 0.9e10, 0.01, 2650.0))
+        .unwrap();
+    w.cycle(1).unwrap();
 }
 
 #[test]

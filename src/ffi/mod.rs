@@ -6,7 +6,8 @@
 //! (`cbindgen.toml`); the few functions here that turn raw pointers into references rely on it, and every
 //! exported function reaches C memory only through them.
 //!
-//! The functions are `extern "C"` for C hosts; Rust code uses [`crate::World`] and [`crate::lab`] instead.
+//! The functions are `extern "C"` for C hosts; Rust code uses [`crate::World`] and [`crate::lab`] instead
+//! (they are public in Rust only so that tests can call them as a C host does).
 
 // The C names (rd_world, RD_OK) are the API.
 #![allow(non_camel_case_types)]
@@ -18,6 +19,9 @@ mod world;
 mod joint;
 // The joint tests need the specimen (lab) and the joint parameters (joint), so they come after both.
 mod joint_lab;
+
+// Reachable from Rust too, for tests that drive the C ABI as a C host would (tests/fuzz_inputs.rs).
+pub use {joint::*, joint_lab::*, lab::*, world::*};
 
 use std::cell::RefCell;
 use std::ffi::{c_char, CStr};
