@@ -60,11 +60,17 @@ fn figure6_joint() -> JointParams {
     JointParams::new(10e9, 0.0, 2e9, MU_J)
 }
 
-fn shear(specimen: &Specimen<D2>, rule: JointRule, offset: f64, displacement: f64) -> ShearRun {
+fn shear(
+    specimen: &Specimen<D2>,
+    rule: JointRule,
+    offset: f64,
+    displacement: f64,
+    velocity: f64,
+) -> ShearRun {
     let options = ShearOptions {
         normal_stresses: vec![SIGMA_N],
         shear_displacement: displacement,
-        shear_velocity: 0.2,
+        shear_velocity: velocity,
         rule,
         joint_offset: offset,
         ..ShearOptions::default()
@@ -107,8 +113,8 @@ fn describe(name: &str, run: &ShearRun) {
 /// 0.38 against 0.51 MPa off centre, by the end 0.07 against 0.51 MPa centred), the rest going through
 /// ordinary contacts across the plane, and the bonds it breaks.
 fn compare(specimen: &Specimen<D2>, offset: f64, displacement: f64) {
-    let regular = shear(specimen, JointRule::Regular, offset, displacement);
-    let jsc = shear(specimen, JointRule::Jsc, offset, displacement);
+    let regular = shear(specimen, JointRule::Regular, offset, displacement, 0.2);
+    let jsc = shear(specimen, JointRule::Jsc, offset, displacement, 0.2);
     describe("regular", &regular);
     describe("jsc", &jsc);
     let sliding = MU_J * SIGMA_N;
@@ -160,19 +166,21 @@ fn jsc_slides_where_the_regular_rule_interlocks_off_centre() {
     compare(&specimen, -0.25 * 0.024, 2.0 * D_MIN);
 }
 
-/// Figure 6 as the issue reads it, at full size (100 x 50 mm, 3 mm of shear): the regular rule's stress rises
-/// well above mu sigma as the displacement nears D_min (its peak at least 1.3 mu sigma, between 0.5 and 2 D_min)
-/// and it breaks many more bonds near the joint; under JSC the joint's own residual stays within 10% of mu sigma,
-/// and the walls' stress from D_min on within 15%: the walls also carry local damping's drag on the moving half
-/// (measured 0.562 MPa on the walls past D_min, 0.470 MPa on the joint's own contacts). (At full size the regular rule's interlock does not last: once the bonds along the joint have
-/// broken it falls back, so the small tests' comparison of the means past D_min does not apply here.)
+/// Figure 6 as the issue reads it, at full size (100 x 50 mm, 3 mm of shear at 0.05 m/s): the regular rule's
+/// stress rises well above mu sigma as the displacement nears D_min (its peak at least 1.3 mu sigma, between
+/// 0.5 and 2 D_min) and it breaks many more bonds near the joint; under JSC the joint's own residual and the
+/// walls' stress from D_min on stay within 10% of mu sigma. At the small tests' 0.2 m/s the walls read 12%
+/// above mu sigma, carrying local damping's drag on the moving half (0.562 MPa on the walls past D_min, 0.470
+/// MPa on the joint's own contacts); at 0.05 m/s that drag is a quarter. (At full size the regular rule's
+/// interlock does not last: once the bonds along the joint have broken it falls back, so the small tests'
+/// comparison of the means past D_min does not apply here.)
 #[test]
-#[ignore = "figure 6 at full size: about 10 minutes"]
+#[ignore = "figure 6 at full size: about 15 minutes"]
 fn figure6_full_size() {
     let specimen = figure6_specimen(0.1, 0.05, 1);
     let displacement = 3e-3;
-    let regular = shear(&specimen, JointRule::Regular, 0.0, displacement);
-    let jsc = shear(&specimen, JointRule::Jsc, 0.0, displacement);
+    let regular = shear(&specimen, JointRule::Regular, 0.0, displacement, 0.05);
+    let jsc = shear(&specimen, JointRule::Jsc, 0.0, displacement, 0.05);
     describe("regular", &regular);
     describe("jsc", &jsc);
     let sliding = MU_J * SIGMA_N;
@@ -203,8 +211,14 @@ fn figure6_full_size() {
         jsc.joint_residual_shear
     );
     let walls = mean_between(&jsc, D_MIN, displacement, |p| p.shear_stress);
+    eprintln!(
+        "jsc's walls past D_min: {:.3} MPa; regular's peak {:.3} MPa at {:.2} mm",
+        walls / 1e6,
+        peak.shear_stress / 1e6,
+        peak.shear_displacement * 1e3
+    );
     assert!(
-        (walls / sliding - 1.0).abs() < 0.15,
+        (walls / sliding - 1.0).abs() < 0.1,
         "jsc's walls past D_min: {walls} Pa against mu sigma = {sliding} Pa"
     );
 }
