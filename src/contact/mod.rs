@@ -119,6 +119,13 @@ impl<T: Clone> Buffered<T> {
     }
 }
 
+impl<T> Buffered<T> {
+    /// Both arrays hold `n` values (a checkpoint's list is checked by it).
+    fn holds(&self, n: usize) -> bool {
+        self.cur.len() == n && self.nxt.len() == n
+    }
+}
+
 /// How a contact's state is kept between steps.
 pub trait ContactState: Copy + Default + Send + Sync + Sided {
     /// The state with its locked-in shear (and bond) loads removed, so a freshly bonded sample starts free of
@@ -301,14 +308,8 @@ impl<St, S: Space> PairContacts<St, S> {
             .all(|&(i, j)| i < j && (j as usize) < balls);
         ordered
             && self.pairs.windows(2).all(|w| w[0] < w[1])
-            && [
-                self.state.cur.len(),
-                self.state.nxt.len(),
-                self.out.cur.len(),
-                self.out.nxt.len(),
-            ]
-            .iter()
-            .all(|&len| len == n)
+            && self.state.holds(n)
+            && self.out.holds(n)
             && (self.adjacency == Adjacency::from_pairs(balls, &self.pairs)
                 || n == 0 && self.adjacency == Adjacency::default())
     }
@@ -453,14 +454,8 @@ impl<S: Space> WallContacts<S> {
         in_range
             && self.wall.len() == n
             && pairs.windows(2).all(|w| w[0] < w[1])
-            && [
-                self.state.cur.len(),
-                self.state.nxt.len(),
-                self.out.cur.len(),
-                self.out.nxt.len(),
-            ]
-            .iter()
-            .all(|&len| len == n)
+            && self.state.holds(n)
+            && self.out.holds(n)
             && (n == 0 && self.offsets.is_empty()
                 || self.offsets == self.rebuilt(balls, pairs).offsets)
     }
