@@ -91,32 +91,35 @@ fn soak<S: Space>(args: &Args) -> rockdem::Result<Vec<Sample>> {
     let omega = std::f64::consts::TAU / args.period as f64;
     // Genesis's steps are not the soak's.
     let start = world.steps();
-    while world.steps() - start < args.steps {
-        // At step n the lid stands at top - strain height (1 - cos(omega n)) / 2.
-        let n = (world.steps() - start) as f64;
-        let dt = world.timestep().max(f64::MIN_POSITIVE);
-        let speed = -0.5 * args.strain * height * omega * (omega * n).sin() / dt;
-        world.set_wall_velocity(lid, up * speed)?;
-        world.cycle(chunk)?;
-        if (world.steps() - start) % every == 0 {
-            out.push(Sample {
-                step: world.steps() - start,
-                rss: resident().unwrap_or(0),
-                kinetic: world.kinetic_energy(),
-                contacts: world.contact_count(),
-                bonds: world.bond_count(),
-            });
-            let s = out.last().expect("just pushed");
-            println!(
-                "step {:>9}  rss {:>8.2} MiB  kinetic {:.3e} J  contacts {:>6}  bonds {:>6}  breaks {}",
-                s.step,
-                s.rss as f64 / (1 << 20) as f64,
-                s.kinetic,
-                s.contacts,
-                s.bonds,
-                world.breaks().len()
-            );
+    for sample in 1..=samples {
+        while let Some(left) = (sample * every)
+            .checked_sub(world.steps() - start)
+            .filter(|&l| l > 0)
+        {
+            // At step n the lid stands at top - strain height (1 - cos(omega n)) / 2.
+            let n = (world.steps() - start) as f64;
+            let dt = world.timestep().max(f64::MIN_POSITIVE);
+            let speed = -0.5 * args.strain * height * omega * (omega * n).sin() / dt;
+            world.set_wall_velocity(lid, up * speed)?;
+            world.cycle(chunk.min(left))?;
         }
+        let s = Sample {
+            step: world.steps() - start,
+            rss: resident().unwrap_or(0),
+            kinetic: world.kinetic_energy(),
+            contacts: world.contact_count(),
+            bonds: world.bond_count(),
+        };
+        println!(
+            "step {:>9}  rss {:>8.2} MiB  kinetic {:.3e} J  contacts {:>6}  bonds {:>6}  breaks {}",
+            s.step,
+            s.rss as f64 / (1 << 20) as f64,
+            s.kinetic,
+            s.contacts,
+            s.bonds,
+            world.breaks().len()
+        );
+        out.push(s);
     }
     Ok(out)
 }
