@@ -844,7 +844,10 @@ impl<S: Space> World<S> {
         let n = self.balls.len();
         let inconsistent =
             |what: &str| Error::invalid("checkpoint", format!("inconsistent state: {what}"));
-        self.settings.validate()?;
+        // A value out of range is the file's fault here, not the caller's, so it is named as the checkpoint.
+        self.settings
+            .validate()
+            .map_err(|e| inconsistent(&e.to_string()))?;
         for (name, ok) in [
             ("linear contacts", self.linear.is_consistent(n)),
             ("bonds", self.bonds.contacts.is_consistent(n)),

@@ -136,6 +136,30 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
+/// A payload whose checksum matches but whose settings are out of range (local damping 1.5) is refused as the
+/// checkpoint's fault, naming `checkpoint`, not a settings field the caller never passed.
+#[test]
+fn a_checkpoint_with_settings_out_of_range_is_refused_as_the_files_fault() {
+    let mut w = scene::<D2>(&[12, 8]);
+    let marked = 0.123_456_789;
+    let settings = rockdem::Settings {
+        local_damping: marked,
+        ..w.settings().clone()
+    };
+    w.set_settings(settings).unwrap();
+    let mut bytes = w.checkpoint();
+    let mark = marked.to_le_bytes();
+    let at = bytes
+        .windows(8)
+        .position(|b| b == mark)
+        .expect("the damping is in the file");
+    bytes[at..at + 8].copy_from_slice(&1.5f64.to_le_bytes());
+    let sum = fnv1a(&bytes[32..]);
+    bytes[24..32].copy_from_slice(&sum.to_le_bytes());
+    let message = refused::<D2>(&bytes);
+    assert!(message.contains("local_damping"), "{message}");
+}
+
 /// Payloads with a few bytes changed and the checksum made to match: each is refused or loads into a world
 /// whose next steps return (an error at worst); none panics. Counted and printed.
 #[test]
