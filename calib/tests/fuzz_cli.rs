@@ -1,4 +1,4 @@
-//! Command lines no sequence of words can crash (issue 10): random argument lists drawn from the program's
+//! Command lines and targets files no sequence of words can crash (issue 10): random argument lists drawn from the program's
 //! own flags and from good and bad values exit 0 (help), 1 or 2 with a `calibrate: error:` line and never
 //! panic. No list names a usable input file, so none starts a real run: each ends in milliseconds.
 
@@ -105,4 +105,62 @@ fn random_command_lines_never_panic() {
         }
     }
     println!("{tries} command lines: exit codes 0, 1, 2: {codes:?}; none panicked");
+}
+
+const TABLE1: &str = include_str!("../targets/table1.toml");
+
+/// Table 1's targets file mutated line by line: each of 2000 versions (a line dropped or doubled, a value
+/// replaced by a bad one, a stray byte, the text cut short) is parsed or refused with a message, without a
+/// panic. Seeded, so a failure reproduces.
+#[test]
+fn mutated_targets_files_never_panic() {
+    let mut rng = Rng::new(1066);
+    let mut pick = |n: usize| (rng.next_u64() % n.max(1) as u64) as usize;
+    let (mut parsed, mut refused) = (0, 0);
+    for _ in 0..2000 {
+        let mut lines: Vec<String> = TABLE1.lines().map(str::to_string).collect();
+        for _ in 0..1 + pick(4) {
+            let k = pick(lines.len());
+            match pick(5) {
+                0 => {
+                    lines.remove(k);
+                }
+                1 => {
+                    let line = lines[k].clone();
+                    lines.insert(k, line);
+                }
+                2 | 3 => {
+                    if let Some(eq) = lines[k].find('=') {
+                        lines[k] = format!("{} {}", &lines[k][..=eq], VALUES[pick(VALUES.len())]);
+                    }
+                }
+                _ => {
+                    let at = pick(lines[k].len() + 1);
+                    if lines[k].is_char_boundary(at) {
+                        lines[k].insert(at, ['[', '"', '=', '#', 'x'][pick(5)]);
+                    }
+                }
+            }
+            if lines.is_empty() {
+                break;
+            }
+        }
+        let mut text = lines.join("\n");
+        if pick(8) == 0 {
+            let mut at = pick(text.len() + 1);
+            while !text.is_char_boundary(at) {
+                at -= 1;
+            }
+            text.truncate(at);
+        }
+        let outcome = std::panic::catch_unwind(|| rockdem_calib::calibrate::targets::parse(&text));
+        match outcome.unwrap_or_else(|_| panic!("a targets file panicked:\n{text}")) {
+            Ok(_) => parsed += 1,
+            Err(e) => {
+                assert!(!e.message().is_empty());
+                refused += 1;
+            }
+        }
+    }
+    println!("2000 mutated targets files: {parsed} parsed, {refused} refused, none panicked");
 }
