@@ -1,7 +1,7 @@
-//! Command lines and targets files no sequence of words can crash (issue 10): random argument lists drawn from the program's
-//! own flags and from good and bad values exit 0 (help), 1 or 2 with a `calibrate: error:` line and never
-//! panic. No list names a usable input file, so none starts a real run: each ends in milliseconds.
-
+//! Command lines and targets files no sequence of words can crash (issue 10): random argument lists drawn
+//! from the program's own flags and from good and bad values exit 0 (help), 1 or 2 with a `calibrate: error:`
+//! line and never panic, and no list names a usable input file, so none starts a real run; mutated targets
+//! files are parsed or refused, never a panic.
 use rockdem::rng::Rng;
 
 mod common;
