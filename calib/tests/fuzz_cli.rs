@@ -2,6 +2,7 @@
 //! from the program's own flags and from good and bad values exit 0 (help), 1 or 2 with a `calibrate: error:`
 //! line and never panic, and no list names a usable input file, so none starts a real run; mutated targets
 //! files are parsed or refused, never a panic.
+
 use rockdem::rng::Rng;
 
 mod common;
