@@ -35,9 +35,14 @@ fn scene<S: Space>(per_axis: &[usize]) -> World<S> {
 }
 
 fn restart_is_bitwise<S: Space>(per_axis: &[usize]) {
-    let dir = std::env::temp_dir().join(format!("rockdem-checkpoint-{}", std::process::id()));
+    // One directory per test: the 2D and 3D tests run at once and each removes its own.
+    let dir = std::env::temp_dir().join(format!(
+        "rockdem-checkpoint-{}-{}d",
+        std::process::id(),
+        S::DIM
+    ));
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("shaken-{}d.rdc", S::DIM));
+    let path = dir.join("shaken.rdc");
 
     let mut straight = scene::<S>(per_axis);
     straight.cycle(STEPS).unwrap();
