@@ -439,15 +439,19 @@ impl<S: Space> WallContacts<S> {
         }
     }
 
-    /// Whether a list (as a checkpoint gives it) can run over `balls` balls and `walls` walls.
-    pub(crate) fn is_consistent(&self, balls: usize, walls: usize) -> bool {
-        let n = self.ball.len();
-        let pairs: Vec<(u32, u32)> = self
-            .ball
+    /// The `(ball, wall)` pair of each contact, in list order.
+    fn pairs(&self) -> Vec<(u32, u32)> {
+        self.ball
             .iter()
             .copied()
             .zip(self.wall.iter().copied())
-            .collect();
+            .collect()
+    }
+
+    /// Whether a list (as a checkpoint gives it) can run over `balls` balls and `walls` walls.
+    pub(crate) fn is_consistent(&self, balls: usize, walls: usize) -> bool {
+        let n = self.ball.len();
+        let pairs = self.pairs();
         let in_range = pairs
             .iter()
             .all(|&(b, w)| (b as usize) < balls && (w as usize) < walls);
@@ -554,13 +558,7 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
 impl<S: Space> WallContacts<S> {
     /// Keeps the contacts `map` gives a new `(ball, wall)` (and their history), in that order.
     pub(crate) fn remap(&mut self, balls: usize, map: impl Fn((u32, u32)) -> Option<(u32, u32)>) {
-        let keys: Vec<(u32, u32)> = self
-            .ball
-            .iter()
-            .copied()
-            .zip(self.wall.iter().copied())
-            .collect();
-        let kept = remap_keys(&keys, map, true);
+        let kept = remap_keys(&self.pairs(), map, true);
         let pairs: Vec<(u32, u32)> = kept.iter().map(|e| e.1).collect();
         let renamed = WallContacts {
             ball: pairs.iter().map(|p| p.0).collect(),
