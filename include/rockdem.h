@@ -59,7 +59,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 
-/** The release, equal to the crate version in Cargo.toml (checked by tests/header_is_current.rs). */
+/** The release, equal to the crate version in Cargo.toml (checked by tests/suite/header_is_current.rs). */
 #define RD_VERSION_MAJOR 0
 #define RD_VERSION_MINOR 1
 #define RD_VERSION_PATCH 0

@@ -20,7 +20,7 @@ mod joint;
 // The joint tests need the specimen (lab) and the joint parameters (joint), so they come after both.
 mod joint_lab;
 
-// Reachable from Rust too, for tests that drive the C ABI as a C host would (tests/fuzz_inputs.rs).
+// Reachable from Rust too, for tests that drive the C ABI as a C host would (tests/suite/fuzz_inputs.rs).
 pub use {joint::*, joint_lab::*, lab::*, world::*};
 
 use std::cell::RefCell;

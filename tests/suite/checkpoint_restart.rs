@@ -6,9 +6,7 @@
 
 use rockdem::{LinearParams, Space, Vector, Wall, World, D2, D3};
 
-mod shaken;
-
-use shaken::{assert_identical, jointed_scene, unit, R};
+use crate::shaken::{assert_identical, jointed_scene, unit, R};
 
 const STEPS: u64 = 600;
 const SAVE_AT: u64 = 250;

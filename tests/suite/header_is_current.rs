@@ -2,7 +2,7 @@
 //! `cbindgen.toml`), and its version macros are the crate version in `Cargo.toml`.
 //!
 //! After changing the C ABI, regenerate the header with
-//! `ROCKDEM_BLESS=1 cargo test --test header_is_current` and commit it with the change.
+//! `ROCKDEM_BLESS=1 cargo test --release --test suite header_is_current` and commit it with the change.
 
 use std::path::{Path, PathBuf};
 
@@ -38,7 +38,7 @@ fn header_matches_the_source() {
     let checked_in = std::fs::read_to_string(header_path()).unwrap_or_default();
     assert!(
         checked_in == fresh,
-        "include/rockdem.h is stale; regenerate it with ROCKDEM_BLESS=1 cargo test --test header_is_current"
+        "include/rockdem.h is stale; regenerate it with ROCKDEM_BLESS=1 cargo test --release --test suite header_is_current"
     );
 }
 

@@ -5,8 +5,8 @@
 //! two sides stays a smooth joint: the shear stress stays at `mu^J sigma_n` and hardly a bond breaks. Also an
 //! asymmetric case (the joint a quarter of the way up), and the friction angle of an unbonded smooth joint.
 //!
-//! Full-size runs (100 x 50 mm, figure 6 proper): `cargo test --release --test jsc_no_interlocking --
-//! --ignored --nocapture`.
+//! Full-size runs (100 x 50 mm, figure 6 proper): `cargo test --release --test suite
+//! jsc_no_interlocking:: -- --ignored --nocapture`.
 
 use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
 use rockdem::lab::shear::{ShearPoint, ShearRun};

@@ -10,9 +10,7 @@
 
 use rockdem::{BreakMode, Space, World, D2, D3};
 
-mod shaken;
-
-use shaken::{assert_identical, jointed_scene, scene};
+use crate::shaken::{assert_identical, jointed_scene, scene};
 
 const STEPS: u64 = 1000;
 

@@ -7,9 +7,7 @@ use rockdem::lab::{brazilian, triaxial, triaxial_run, uniaxial, LoadingOptions, 
 use rockdem::micro::MicroParams;
 use rockdem::{Vec2, Vector, D2};
 
-mod common;
-
-use common::{assert_fit_is_mohr_coulomb, doubled, table2};
+use crate::common::{assert_fit_is_mohr_coulomb, doubled, table2};
 
 /// A 2D rectangle, `width` wide and twice as high, at a porosity this packing protocol can reach in 2D.
 fn specimen(m: &MicroParams, width: f64) -> Specimen<D2> {

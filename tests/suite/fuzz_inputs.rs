@@ -13,8 +13,8 @@ use rockdem::ffi::*;
 use rockdem::genesis::{Material, SpecimenShape};
 use rockdem::micro::MicroParams;
 
-const TABLE2: &str = include_str!("../calib/examples/table2.toml");
-const FIG6: &str = include_str!("../calib/examples/fig6.toml");
+const TABLE2: &str = include_str!("../../calib/examples/table2.toml");
+const FIG6: &str = include_str!("../../calib/examples/fig6.toml");
 
 /// Values that have broken parsers before: not numbers, wrong units, extremes, broken TOML.
 const NASTY: &[&str] = &[

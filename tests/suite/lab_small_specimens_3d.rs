@@ -11,9 +11,7 @@ use rockdem::{Vector, D3};
 const PI: f64 = std::f64::consts::PI;
 const DIAMETER: f64 = 0.02;
 
-mod common;
-
-use common::{assert_fit_is_mohr_coulomb, doubled, table2};
+use crate::common::{assert_fit_is_mohr_coulomb, doubled, table2};
 
 fn generate_with(m: &MicroParams, shape: SpecimenShape, isotropic_stress: f64) -> Specimen<D3> {
     let options = GenesisOptions {
