@@ -19,6 +19,15 @@ const D_MIN: f64 = 1e-3;
 
 /// Figure 6's micro parameters: D 1-1.5 mm, bonds 5 +- 1 MPa, friction 0.5, E 1.2 GPa.
 fn figure6_specimen(width: f64, height: f64, seed: u64) -> Specimen<D2> {
+    specimen(width, height, seed, 5e6)
+}
+
+/// Figure 6's specimen with bonds of mean strength `bond` (std a fifth of it) in tension and shear.
+fn specimen(width: f64, height: f64, seed: u64, bond: f64) -> Specimen<D2> {
+    let strength = Strength {
+        mean: bond,
+        std: 0.2 * bond,
+    };
     let material = Material {
         linear: LinearParams::new(1.2e9, 2.5, 0.5),
         packing_modulus: 1.2e9,
@@ -26,14 +35,8 @@ fn figure6_specimen(width: f64, height: f64, seed: u64) -> Specimen<D2> {
             modulus: 1.2e9,
             stiffness_ratio: 2.5,
             radius_multiplier: 1.0,
-            tensile: Strength {
-                mean: 5e6,
-                std: 1e6,
-            },
-            cohesion: Strength {
-                mean: 5e6,
-                std: 1e6,
-            },
+            tensile: strength,
+            cohesion: strength,
             friction_angle: 0.0,
         },
         density: 2650.0,
@@ -230,9 +233,16 @@ fn figure6_full_size() {
 /// until each had slid `mu^J sigma / k_s^J` itself, and tau / sigma came out 0.487 at 0.25 MPa. The joint's own
 /// stresses are used because the walls' measure carries the drag of local damping on the moving half (about
 /// 10% at this speed; see `ShearRun::joint_residual_shear`).
+///
+/// The blocks' bonds are ten times figure 6's, and none may break: with figure 6's 5 MPa, at 1 MPa a few bonds
+/// along the joint break, and a ball freed so keeps its side's mark. Against its own side it then has ordinary
+/// frictional contacts, so it lodges in the other block, and the passing side's balls press it into the joint:
+/// its joint contacts close while they slide, their shear lags their rising normal force, and the joint's own
+/// tau / sigma at 1 MPa read 0.43-0.49 on the packings of seeds 1-6 that genesis gives with its isotropic
+/// stress mended (issue 11). That is gouge, not the joint's law: with these bonds it is 0.5000 on seeds 1-4.
 #[test]
 fn smooth_joint_friction_angle_is_atan_mu() {
-    let specimen = figure6_specimen(0.04, 0.02, 3);
+    let specimen = specimen(0.04, 0.02, 3, 50e6);
     let options = ShearOptions {
         normal_stresses: vec![0.25e6, 0.5e6, 1e6],
         shear_displacement: 2.0 * D_MIN,
@@ -242,6 +252,12 @@ fn smooth_joint_friction_angle_is_atan_mu() {
     };
     let result = direct_shear(&specimen, &figure6_joint(), &options, &mut |_| {}).expect("shear");
     for run in &result.runs {
+        assert_eq!(
+            run.breaks.tension + run.breaks.shear,
+            0,
+            "the blocks broke at {} Pa",
+            run.normal_stress
+        );
         let sliding: Vec<_> = run
             .curve
             .iter()
