@@ -94,6 +94,11 @@ fn mean_between(run: &ShearRun, from: f64, to: f64, stress: impl Fn(&ShearPoint)
     tau.iter().sum::<f64>() / tau.len() as f64
 }
 
+/// Bonds broken in a run, both modes.
+fn broken(run: &ShearRun) -> usize {
+    run.breaks.tension + run.breaks.shear
+}
+
 fn describe(name: &str, run: &ShearRun) {
     eprintln!(
         "{name}: peak {:.3} MPa, residual {:.3} MPa (the joint's own {:.3} MPa), breaks {} tension + {} shear ({} near the joint), {} steps",
@@ -145,7 +150,6 @@ fn compare(specimen: &Specimen<D2>, offset: f64, displacement: f64) {
         joint(&regular),
         joint(&jsc)
     );
-    let broken = |r: &ShearRun| r.breaks.tension + r.breaks.shear;
     assert!(
         broken(&regular) >= 4 * broken(&jsc).max(1),
         "bonds broken: regular {}, jsc {}",
@@ -253,24 +257,18 @@ fn smooth_joint_friction_angle_is_atan_mu() {
     let result = direct_shear(&specimen, &figure6_joint(), &options, &mut |_| {}).expect("shear");
     for run in &result.runs {
         assert_eq!(
-            run.breaks.tension + run.breaks.shear,
+            broken(run),
             0,
             "the blocks broke at {} Pa",
             run.normal_stress
         );
-        let sliding: Vec<_> = run
-            .curve
-            .iter()
-            .filter(|p| p.shear_displacement >= D_MIN)
-            .collect();
-        let mean = |f: &dyn Fn(&ShearPoint) -> f64| {
-            sliding.iter().map(|p| f(p)).sum::<f64>() / sliding.len() as f64
-        };
+        let sliding =
+            |stress: fn(&ShearPoint) -> f64| mean_between(run, D_MIN, f64::INFINITY, stress);
         let (tau, sigma) = (
-            mean(&|p| p.joint_shear_stress),
-            mean(&|p| p.joint_normal_stress),
+            sliding(|p| p.joint_shear_stress),
+            sliding(|p| p.joint_normal_stress),
         );
-        let walls = mean(&|p| p.shear_stress);
+        let walls = sliding(|p| p.shear_stress);
         eprintln!(
             "sigma_n {:.1} MPa: joint tau {:.4} MPa, joint sigma {:.4} MPa, tau / sigma {:.4}; walls' tau / sigma_n {:.4}",
             run.normal_stress / 1e6,
