@@ -35,9 +35,15 @@ merged = result(jsc_dir)
 regular = result(regular_dir)
 if merged["joint_rule"] != "jsc" or regular["joint_rule"] != "regular":
     sys.exit("the first directory must hold the jsc run and the second the regular one")
-for key in ("balls", "bonds", "genesis"):
-    if merged.get(key) != regular.get(key):
-        sys.exit(f"the two runs were not made on the same specimen ({key} differs)")
+
+def specimen(run):
+    # Genesis's wall time differs between two processes; everything else it reports is the specimen's.
+    genesis = {k: v for k, v in run.get("genesis", {}).items() if k != "wall_s"}
+    return run.get("balls"), run.get("bonds"), genesis
+
+
+if specimen(merged) != specimen(regular):
+    sys.exit("the two runs were not made on the same specimen (balls, bonds or genesis differ)")
 # What `both` puts under "regular": the rule's own results, not the specimen's or the run's.
 per_rule = [k for k in regular if k not in ("test", "dim", "shear_displacement_m", "shear_velocity_m_per_s",
                                              "balls", "contacts", "bonds", "wall_s", "genesis")]
