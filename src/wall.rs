@@ -114,14 +114,41 @@ impl<S: Space> Wall<S> {
         -self.force.dot(self.normal) / area
     }
 
-    /// Signed distance of a point from the wall plane, or `None` when the point lies beyond the patch.
+    /// Where a ball centred at `x` meets the wall: the unit vector from the wall's nearest point to `x`, and
+    /// the distance between them, signed along the normal on the patch's face. Beyond the patch, in front of
+    /// the plane, the nearest point lies on the patch's edge, so a ball that slides onto the patch from the
+    /// side meets its edge first: on the face alone it would find itself overlapping by up to its radius at
+    /// once (a ball in a shear box's gap that did so put one-step spikes of 26-30 MPa into the box's shear
+    /// stress on a 1 MPa joint). `None` beyond the patch behind the plane.
     #[inline(always)]
-    pub(crate) fn distance(&self, x: S::V) -> Option<f64> {
-        self.distance_within(x, 0.0)
+    pub(crate) fn reach(&self, x: S::V) -> Option<(S::V, f64)> {
+        let r = x - self.point;
+        let s = r.dot(self.normal);
+        let tangential = r - self.normal * s;
+        let (on_patch, nearest) = match self.patch {
+            Patch::Plane => (true, tangential),
+            Patch::Disk(e) => {
+                let t = tangential.norm();
+                (t <= e, tangential * (e / t).min(1.0))
+            }
+            Patch::Box(half) => (
+                (0..S::V::LEN).all(|k| tangential.get(k).abs() <= half.get(k)),
+                S::V::from_fn(|k| tangential.get(k).clamp(-half.get(k), half.get(k))),
+            ),
+        };
+        if on_patch {
+            return Some((self.normal, s));
+        }
+        if s <= 0.0 {
+            return None;
+        }
+        let from_edge = r - nearest;
+        let distance = from_edge.norm();
+        Some((from_edge * (1.0 / distance), distance))
     }
 
-    /// As [`Wall::distance`], for a patch grown by `margin`: the neighbour list must hold a ball that can slide
-    /// onto the patch before the next rebuild.
+    /// Signed distance of `x` from the wall plane where `x` lies within the patch grown by `margin`: the
+    /// neighbour list must hold a ball that can slide onto the patch before the next rebuild.
     #[inline(always)]
     pub(crate) fn distance_within(&self, x: S::V, margin: f64) -> Option<f64> {
         let r = x - self.point;
@@ -181,16 +208,16 @@ pub(crate) fn wall_pass<S: Space>(
         .filter_map(|(k, (state, out))| {
             let (b, w) = (balls[k] as usize, &walls[wall_of[k] as usize]);
             let (x, r) = (view.position[b], view.radius[b]);
-            let normal = -w.normal;
-            let gap = match w.distance(x) {
+            let (toward, gap) = match w.reach(x) {
                 // A patch has edges and a back: a ball that was not touching its face and whose centre is
                 // behind the plane came round the edge (a shear-box half sliding past the other's wall).
-                Some(s) if s <= 0.0 && cur[k].gap >= 0.0 && w.patch != Patch::Plane => {
-                    f64::INFINITY
+                Some((_, s)) if s <= 0.0 && cur[k].gap >= 0.0 && w.patch != Patch::Plane => {
+                    (w.normal, f64::INFINITY)
                 }
-                Some(s) => s - r,
-                None => f64::INFINITY,
+                Some((toward, s)) => (toward, s - r),
+                None => (w.normal, f64::INFINITY),
             };
+            let normal = -toward;
             let point = x + normal * (r + 0.5 * gap.min(r));
             let surface = view.velocity[b] + S::spin_cross(view.spin[b], point - x);
             let law = w.contact.law::<S>(r, r, view.mass[b]);
@@ -324,3 +351,49 @@ impl<V: Persist> Persist for Patch<V> {
 persist!([S: Space] Wall<S> {
     point, normal, patch, velocity, motion, contact, force, stiffness, moved
 });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Vec2, D2};
+
+    /// A ball of radius 1 a height 0.3 above a wall whose patch ends at x = 1, carried along x across the
+    /// edge: beyond it the ball's distance is the one to the edge, `sqrt(0.3^2 + (x - 1)^2)`, and on the patch
+    /// the height, so the gap closes continuously (it used to drop from infinite to -0.7 at the edge).
+    #[test]
+    fn a_ball_sliding_onto_a_patch_meets_its_edge_first() {
+        let contact = LinearParams::new(1e9, 2.5, 0.5);
+        let wall = Wall::<D2>::new(Vec2([0.0, 0.0]), Vec2([0.0, 1.0]), contact)
+            .unwrap()
+            .with_box(Vec2([1.0, 1.0]))
+            .unwrap();
+        let mut last: Option<f64> = None;
+        for step in 0..=400 {
+            let x = 2.5 - step as f64 * 0.005;
+            let (toward, distance) = wall.reach(Vec2([x, 0.3])).expect("in front");
+            let expected = if x <= 1.0 {
+                0.3
+            } else {
+                (0.09 + (x - 1.0) * (x - 1.0)).sqrt()
+            };
+            assert!(
+                (distance - expected).abs() < 1e-12,
+                "at x = {x}: {distance}"
+            );
+            assert!((toward.norm() - 1.0).abs() < 1e-12);
+            if let Some(previous) = last {
+                assert!(
+                    (distance - previous).abs() <= 0.005 + 1e-12,
+                    "a jump at x = {x}"
+                );
+            }
+            last = Some(distance);
+        }
+        assert_eq!(
+            wall.reach(Vec2([1.5, -0.3])),
+            None,
+            "beyond the patch, behind the plane"
+        );
+        assert_eq!(wall.reach(Vec2([0.5, -0.3])).map(|r| r.1), Some(-0.3));
+    }
+}

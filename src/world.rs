@@ -1140,7 +1140,16 @@ impl<S: Space> World<S> {
             || self.reference.len() != n
             || 2.0 * displacement > self.skin
             || displacement + wall_moved > self.skin;
-        let mut lists = rebuild.then(|| self.build_lists()).transpose()?;
+        let mut lists = rebuild
+            .then(|| self.build_lists())
+            .transpose()
+            .map_err(|e| match e {
+                // Balls placed too far apart are the host's input; balls a step has spread that far flew off.
+                Error::InvalidArgument { reason, .. } if dt > 0.0 => {
+                    Error::Unstable { step, what: reason }
+                }
+                e => e,
+            })?;
         self.times.detection += clock.elapsed();
 
         // 5. Force-displacement, every model over its list, then the per-ball sums.

@@ -1,6 +1,7 @@
 //! Joint normal closure (physics.md, "Virtual laboratory tests"): the specimen cut by a horizontal joint at
 //! mid-height, compressed between frictionless platens to a maximum stress. The closure is read two ways:
-//! - from the joint's contacts, the mean closure of those that carry load (what the model integrates);
+//! - from the joint's contacts, the mean closure of those that carry load, weighted by their normal force
+//!   (what the model integrates);
 //! - as the lab measures it, the deformation of the jointed specimen minus that of the same specimen intact at
 //!   equal stress (so the rock's own deformation cancels).
 //!
@@ -55,7 +56,7 @@ pub struct ClosurePoint {
     pub stress: f64,
     /// Shortening of the jointed specimen.
     pub deformation: f64,
-    /// Mean closure of the joint's loaded contacts.
+    /// Mean closure of the joint's loaded contacts, weighted by their normal force.
     pub contact_closure: f64,
     /// Jointed minus intact shortening at this stress.
     pub lab_closure: f64,
@@ -213,16 +214,22 @@ fn load<S: Space>(
     Ok((points, world.steps() - start))
 }
 
-/// Mean closure of the joint contacts that carry load (0 without any).
+/// Mean closure of the joint contacts that carry load, each weighted by its normal force (0 without any). A
+/// plain mean drops each time a contact engages, at zero closure, so on a joint of a few dozen contacts it
+/// steps and the fit's R^2 falls (0.88-0.97 on 2D Table 2 specimens); weighted, a contact enters with its
+/// force, from nothing, and the mean is the closure where the load goes through.
 fn mean_closure<S: Space>(world: &World<S>) -> f64 {
-    let (sum, n) = world
+    let (moment, force) = world
         .joint_contacts()
         .filter(|c| c.normal_stress > 0.0)
-        .fold((0.0, 0usize), |(s, n), c| (s + c.closure, n + 1));
-    if n == 0 {
-        0.0
+        .fold((0.0, 0.0), |(m, f), c| {
+            let weight = c.normal_stress * c.area;
+            (m + weight * c.closure, f + weight)
+        });
+    if force > 0.0 {
+        moment / force
     } else {
-        sum / n as f64
+        0.0
     }
 }
 

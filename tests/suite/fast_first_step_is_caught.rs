@@ -58,3 +58,30 @@ fn velocities_set_between_steps_limit_the_next_step() {
         "the step after setting velocities jumped the balls into each other"
     );
 }
+
+/// A gravity of 1e300 m/s^2 is finite, so it is accepted; the first step flings the free ball 1e290 m, and
+/// the neighbour search then finds the balls too far apart for double precision. That is a blow-up, reported
+/// as unstable with the state before the step kept, not a refusal of the host's input (the C call fuzzer found
+/// it returning an invalid argument).
+#[test]
+fn a_ball_flung_out_of_range_is_a_blow_up_not_bad_input() {
+    let (mut w, a, _) = two_balls_apart();
+    w.set_fixity(
+        a,
+        rockdem::Fixity {
+            translation: true,
+            rotation: false,
+        },
+    )
+    .unwrap();
+    let settings = Settings {
+        gravity: Vec3([1e300, 1e300, 0.0]),
+        ..w.settings().clone()
+    };
+    w.set_settings(settings).unwrap();
+    let before = w.balls().position.clone();
+    let e = w.cycle(1).expect_err("a blow-up");
+    assert!(matches!(e, rockdem::Error::Unstable { .. }), "{e:?}");
+    assert_eq!(w.steps(), 0);
+    assert_eq!(w.balls().position, before);
+}

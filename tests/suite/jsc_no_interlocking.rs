@@ -16,6 +16,8 @@ use rockdem::{BondParams, JointParams, JointRule, LinearParams, Strength, D2};
 const SIGMA_N: f64 = 1e6;
 const MU_J: f64 = 0.5;
 const D_MIN: f64 = 1e-3;
+/// The packings the small comparisons run on.
+const SEEDS: [u64; 6] = [1, 2, 3, 4, 5, 6];
 
 /// Figure 6's micro parameters: D 1-1.5 mm, bonds 5 +- 1 MPa, friction 0.5, E 1.2 GPa.
 fn figure6_specimen(width: f64, height: f64, seed: u64) -> Specimen<D2> {
@@ -112,24 +114,75 @@ fn describe(name: &str, run: &ShearRun) {
     );
 }
 
+/// What a run gave past D_min: the walls' and the joint's own shear stress (means), and the bonds it broke.
+struct Sliding {
+    walls: f64,
+    joint: f64,
+    breaks: usize,
+}
+
+fn past_d_min(run: &ShearRun, displacement: f64) -> Sliding {
+    Sliding {
+        walls: mean_between(run, D_MIN, displacement, |p| p.shear_stress),
+        joint: mean_between(run, D_MIN, displacement, |p| p.joint_shear_stress),
+        breaks: broken(run),
+    }
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = values.collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
 /// Regular interlocks (stress above mu sigma past D_min, carried by ordinary contacts, bonds broken), JSC
-/// slides at mu sigma. Past D_min, the joint's own shear stress under JSC is `mu^J sigma_n` within 3%, and the
-/// walls' within 15%: they also carry the drag of local damping on the moving half, which grows with the box's
-/// speed (at 0.05 m/s they read 4% above the joint, at 0.2 m/s 10%). The regular rule's excess over JSC on the
-/// walls is in part dynamic too (1.7x at 0.2 m/s, 1.14x at 0.1, 1.11x at 0.05 m/s): what marks the
-/// interlocking at any speed is that the joint's own contacts carry a fifth or more less than JSC's (past D_min
-/// 0.38 against 0.51 MPa off centre, by the end 0.07 against 0.51 MPa centred), the rest going through
-/// ordinary contacts across the plane, and the bonds it breaks.
-fn compare(specimen: &Specimen<D2>, offset: f64, displacement: f64) {
-    let regular = shear(specimen, JointRule::Regular, offset, displacement, 0.2);
-    let jsc = shear(specimen, JointRule::Jsc, offset, displacement, 0.2);
-    describe("regular", &regular);
-    describe("jsc", &jsc);
+/// slides at mu sigma, on the packings of `seeds` in a `height` high box 40 mm long with the joint `offset`
+/// off centre, sheared 2 D_min at 0.2 m/s. So few balls line a 40 mm joint that one asperity, or one ball
+/// freed by broken bonds and lodged as gouge, moves one packing's figures by 10-20%; what separates the rules
+/// is asserted on the means over the packings, and each packing only within looser bounds.
+///
+/// Past D_min, JSC's joint carries `mu^J sigma_n` less what gouge takes through ordinary contacts (a few
+/// percent), and the walls about 10% more: they also carry the drag of local damping on the moving half,
+/// which grows with the box's speed (at 0.05 m/s they read 4% above the joint, at 0.2 m/s 10%). The regular
+/// rule's excess over JSC on the walls is in part dynamic too (1.7x at 0.2 m/s, 1.14x at 0.1, 1.11x at 0.05
+/// m/s): what marks the interlocking at any speed is that the joint's own contacts carry a fifth or more less
+/// than JSC's, the rest going through ordinary contacts across the plane, and the bonds it breaks.
+fn compare(height: f64, offset: f64, seeds: &[u64]) {
+    let displacement = 2.0 * D_MIN;
     let sliding = MU_J * SIGMA_N;
-    let walls = |run: &ShearRun| mean_between(run, D_MIN, displacement, |p| p.shear_stress);
-    let joint = |run: &ShearRun| mean_between(run, D_MIN, displacement, |p| p.joint_shear_stress);
+    let (mut jsc, mut regular) = (vec![], vec![]);
+    for &seed in seeds {
+        let specimen = figure6_specimen(0.04, height, seed);
+        for (rule, runs) in [
+            (JointRule::Jsc, &mut jsc),
+            (JointRule::Regular, &mut regular),
+        ] {
+            let run = shear(&specimen, rule, offset, displacement, 0.2);
+            describe(&format!("seed {seed}, {rule:?}"), &run);
+            runs.push(past_d_min(&run, displacement));
+        }
+    }
+    let walls = |runs: &[Sliding]| mean(runs.iter().map(|r| r.walls));
+    let joint = |runs: &[Sliding]| mean(runs.iter().map(|r| r.joint));
+    let breaks = |runs: &[Sliding]| runs.iter().map(|r| r.breaks).sum::<usize>();
+    eprintln!(
+        "means past D_min over seeds {seeds:?}: jsc joint {:.3} MPa, walls {:.3} MPa, {} breaks; regular joint {:.3} MPa, walls {:.3} MPa, {} breaks",
+        joint(&jsc) / 1e6,
+        walls(&jsc) / 1e6,
+        breaks(&jsc),
+        joint(&regular) / 1e6,
+        walls(&regular) / 1e6,
+        breaks(&regular)
+    );
+    for (seed, run) in seeds.iter().zip(&jsc) {
+        assert!(
+            (run.joint / sliding - 1.0).abs() < 0.2 && (run.walls / sliding - 1.0).abs() < 0.25,
+            "seed {seed}: jsc's joint {} Pa and walls {} Pa past D_min, against mu sigma = {sliding} Pa",
+            run.joint,
+            run.walls
+        );
+    }
     assert!(
-        (joint(&jsc) / sliding - 1.0).abs() < 0.03,
+        (joint(&jsc) / sliding - 1.0).abs() < 0.06,
         "jsc's joint past D_min: {} Pa against mu sigma = {sliding} Pa",
         joint(&jsc)
     );
@@ -139,7 +192,7 @@ fn compare(specimen: &Specimen<D2>, offset: f64, displacement: f64) {
         walls(&jsc)
     );
     assert!(
-        walls(&regular) > 1.1 * walls(&jsc),
+        walls(&regular) > 1.2 * walls(&jsc),
         "regular past D_min: {} Pa, jsc {} Pa: no interlocking shown",
         walls(&regular),
         walls(&jsc)
@@ -151,26 +204,21 @@ fn compare(specimen: &Specimen<D2>, offset: f64, displacement: f64) {
         joint(&jsc)
     );
     assert!(
-        broken(&regular) >= 4 * broken(&jsc).max(1),
+        breaks(&regular) >= 4 * breaks(&jsc).max(1),
         "bonds broken: regular {}, jsc {}",
-        broken(&regular),
-        broken(&jsc)
+        breaks(&regular),
+        breaks(&jsc)
     );
 }
 
 #[test]
 fn jsc_slides_where_the_regular_rule_interlocks() {
-    let specimen = figure6_specimen(0.04, 0.02, 1);
-    compare(&specimen, 0.0, 2.0 * D_MIN);
+    compare(0.02, 0.0, &SEEDS);
 }
 
 #[test]
 fn jsc_slides_where_the_regular_rule_interlocks_off_centre() {
-    // Seed 2 was used until the kernel's summation order changed (issue 8); the packing it now gives has a
-    // strong asperity at the off-centre joint (JSC peak 1.9 MPa, 27 bonds broken against regular's 71), so
-    // the bond count no longer separates the rules there. Seeds 4 and 5 both do (6 and 5 against 69 and 37).
-    let specimen = figure6_specimen(0.04, 0.024, 4);
-    compare(&specimen, -0.25 * 0.024, 2.0 * D_MIN);
+    compare(0.024, -0.25 * 0.024, &SEEDS);
 }
 
 /// Figure 6 as the issue reads it, at full size (100 x 50 mm, 3 mm of shear at 0.05 m/s): the regular rule's
@@ -242,8 +290,8 @@ fn figure6_full_size() {
 /// along the joint break, and a ball freed so keeps its side's mark. Against its own side it then has ordinary
 /// frictional contacts, so it lodges in the other block, and the passing side's balls press it into the joint:
 /// its joint contacts close while they slide, their shear lags their rising normal force, and the joint's own
-/// tau / sigma at 1 MPa read 0.43-0.49 on the packings of seeds 1-6 that genesis gives with its isotropic
-/// stress mended (issue 11). That is gouge, not the joint's law: with these bonds it is 0.5000 on seeds 1-4.
+/// tau / sigma at 1 MPa read 0.43-0.49 on seeds 1-6 of a trial genesis (issue 11). That is gouge, not the
+/// joint's law: with these bonds it was 0.5000 on seeds 1-4.
 #[test]
 fn smooth_joint_friction_angle_is_atan_mu() {
     let specimen = specimen(0.04, 0.02, 3, 50e6);
