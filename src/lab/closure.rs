@@ -216,8 +216,8 @@ fn load<S: Space>(
 
 /// Mean closure of the joint contacts that carry load, each weighted by its normal force (0 without any). A
 /// plain mean drops each time a contact engages, at zero closure, so on a joint of a few dozen contacts it
-/// steps and the fit's R^2 falls (0.88-0.97 on 2D Table 2 specimens); weighted, a contact enters with its
-/// force, from nothing, and the mean is the closure where the load goes through.
+/// steps and the fit's R^2 falls (an SJCM's linear R^2 0.977 on one 2D Table 2 packing); weighted, a contact
+/// enters with its force, from nothing, and the mean is the closure where the load goes through.
 fn mean_closure<S: Space>(world: &World<S>) -> f64 {
     let (moment, force) = world
         .joint_contacts()

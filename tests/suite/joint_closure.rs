@@ -49,7 +49,7 @@ fn run(specimen: &Specimen<D2>, b: f64) -> ClosureResult {
 /// On the packings of three seeds. Each packing's SJCM closure is straighter than exponential and its MSJCM
 /// closure more exponential than straight; B, from the contacts and from the lab's measure, is B^J within 10%
 /// on the mean over the three. With about 20 contacts on the joint, contacts that engage as it closes bend a
-/// packing's SJCM line (linear R^2 0.975 on seed 1) and move its B by 10-15%.
+/// packing's SJCM line (linear R^2 0.975 on one packing tried) and move its B by 10-15%.
 #[test]
 fn sjcm_closes_linearly_msjcm_exponentially_with_b_from_the_joint() {
     let seeds = [1, 2, 3];
