@@ -1,10 +1,12 @@
 //! Specimen genesis (Potyondy & Cundall 2004, section 3.1, and PFC's material-modeling practice): a vessel of
 //! walls in the specimen's shape, radii drawn uniformly in `[R_min, m_r R_min]`, balls placed at half size and
-//! expanded to the target porosity, frictionless settling, a small isotropic stress by servo walls, floater
-//! removal, bonds between every pair closer than a gap tolerance, locked-in bond forces reset, release.
+//! expanded to the target porosity, frictionless settling, a small isotropic stress by scaling the radii,
+//! floaters grown until held with that stress installed again after each round (so it is the stress the
+//! specimen ends at), the few left removed, bonds between every pair closer than a gap tolerance, locked-in
+//! bond forces reset, release.
 //! Everything is drawn from one seed, so a specimen is the same bit for bit for any thread count.
 
-use std::collections::HashMap;
+use std::collections::{BTreeSet, HashMap};
 use std::time::Instant;
 
 use crate::ball::BallSpec;
@@ -32,9 +34,16 @@ const MAX_SETTLE_STEPS: u64 = 40_000;
 const LOOSE_GROWTH: f64 = 0.005;
 /// Fewer contacts than this make a ball a floater (P&C 2004: three).
 const FLOATER_CONTACTS: u32 = 3;
-/// Each round a floater's radius grows by this factor; after the last round the remaining floaters are removed.
+/// Each growth step a floater's radius grows by this factor, for at most `FLOATER_GROWTH_ROUNDS` steps.
 const FLOATER_GROWTH: f64 = 1.003;
-const FLOATER_ROUNDS: usize = 30;
+const FLOATER_GROWTH_ROUNDS: usize = 30;
+/// Rounds of floater growth, each followed by the isotropic stress installed again, until no more than this
+/// fraction of the balls is loose: 2D packings of 500 balls ended with 0.6-1.5% loose after three or four
+/// rounds, seldom fewer after more.
+const FLOATER_ROUNDS_AT_STRESS: usize = 4;
+const FLOATERS_LEFT: f64 = 0.02;
+/// At most this fraction of the balls, still loose after the rounds, is removed.
+const FLOATERS_REMOVED: f64 = 0.05;
 
 /// The specimen shapes; the axial (loading) direction is the last axis (z in 3D, y in 2D).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -542,13 +551,12 @@ pub fn pack<S: Space>(
 
     expand(&mut world, &radii)?;
     settle(&mut world)?;
-    install_isotropic_stress(
+    let (floaters_grown, floaters_removed) = hold_floaters_at_stress(
         &mut world,
         &vessel,
         options.isotropic_stress,
         material.packing_modulus,
     )?;
-    let (floaters_grown, floaters_removed) = eliminate_floaters(&mut world)?;
     if 2 * floaters_removed > radii.len() {
         return Err(Error::invalid(
             "micro.porosity",
@@ -785,19 +793,73 @@ fn grow<S: Space>(world: &mut World<S>, ids: &[u64], factor: f64) -> Result<()> 
     Ok(())
 }
 
-/// Floaters (balls with fewer than three contacts) grow in small steps until they are held, as PFC's
-/// floater elimination does; growing keeps the porosity near its target where removing them would not. Those
-/// still loose after the last round are removed. Returns how many grew and stayed, and how many went.
-fn eliminate_floaters<S: Space>(world: &mut World<S>) -> Result<(usize, usize)> {
-    let floaters = |w: &World<S>| -> Vec<u64> {
-        let counts = w.contacts_per_ball();
-        (0..counts.len())
-            .filter(|&i| counts[i] < FLOATER_CONTACTS)
-            .map(|i| w.balls().id[i])
-            .collect()
-    };
-    let mut grown = std::collections::BTreeSet::new();
-    for _ in 0..FLOATER_ROUNDS {
+/// The isotropic stress installed and every ball held by at least three contacts. Frictionless balls at so
+/// small a stress sit at their jamming point, where some are rattlers (4% of them in 2D): PFC grows such
+/// floaters until they are held, but that presses the whole packing 3 to 5 times harder than the stress asked.
+/// So the stress is installed again after each growth round, by scaling every radius, which frees some of the
+/// floaters again, fewer each round; after at most `FLOATER_ROUNDS_AT_STRESS` rounds, or once no more than
+/// `FLOATERS_LEFT` of the balls are loose, the rest (up to `FLOATERS_REMOVED` of them) are removed. Returns
+/// how many grew and stayed, and how many went (those still loose after growing).
+fn hold_floaters_at_stress<S: Space>(
+    world: &mut World<S>,
+    vessel: &Vessel<S>,
+    stress: f64,
+    modulus: f64,
+) -> Result<(usize, usize)> {
+    install_isotropic_stress(world, vessel, stress, modulus)?;
+    let mut grown = BTreeSet::new();
+    let loose = |w: &World<S>| floaters(w).len() as f64 / w.balls().len() as f64;
+    for _ in 0..FLOATER_ROUNDS_AT_STRESS {
+        // Most balls loose: the packing is too loose to hold; growth would not save it (refused by the caller).
+        if loose(world) <= FLOATERS_LEFT || loose(world) > 0.5 {
+            break;
+        }
+        grow_floaters(world, &mut grown)?;
+        install_isotropic_stress(world, vessel, stress, modulus)?;
+    }
+    // Removing more would leave holes (a specimen a few balls across can have 7% loose after every round):
+    // those grow until held instead, and the stress ends above the one asked.
+    let mut removed = 0;
+    if loose(world) <= FLOATERS_REMOVED {
+        removed += remove_balls(world, floaters(world), &mut grown)?;
+    }
+    // A ball removed can leave a neighbour it held loose: that one grows rather than going too, or the
+    // removals cascade through a small specimen (76 balls went down to 71 and no longer carried a joint test).
+    grow_floaters(world, &mut grown)?;
+    loop {
+        let loose = floaters(world);
+        if loose.is_empty() {
+            return Ok((grown.len(), removed));
+        }
+        removed += remove_balls(world, loose, &mut grown)?;
+    }
+}
+
+fn remove_balls<S: Space>(
+    world: &mut World<S>,
+    ids: Vec<u64>,
+    grown: &mut BTreeSet<u64>,
+) -> Result<usize> {
+    for id in &ids {
+        world.remove_ball(*id)?;
+        grown.remove(id);
+    }
+    Ok(ids.len())
+}
+
+/// Balls with fewer than `FLOATER_CONTACTS` contacts.
+fn floaters<S: Space>(w: &World<S>) -> Vec<u64> {
+    let counts = w.contacts_per_ball();
+    (0..counts.len())
+        .filter(|&i| counts[i] < FLOATER_CONTACTS)
+        .map(|i| w.balls().id[i])
+        .collect()
+}
+
+/// Floaters grow in small steps until they are held, as PFC's floater elimination does (growing keeps the
+/// porosity near its target where removing them would not); adds those that grew to `grown`.
+fn grow_floaters<S: Space>(world: &mut World<S>, grown: &mut BTreeSet<u64>) -> Result<()> {
+    for _ in 0..FLOATER_GROWTH_ROUNDS {
         let loose = floaters(world);
         if loose.is_empty() {
             break;
@@ -806,18 +868,7 @@ fn eliminate_floaters<S: Space>(world: &mut World<S>) -> Result<(usize, usize)> 
         grown.extend(loose);
         world.cycle(100)?;
     }
-    let mut removed = 0;
-    loop {
-        let loose = floaters(world);
-        if loose.is_empty() {
-            return Ok((grown.len(), removed));
-        }
-        for id in loose {
-            world.remove_ball(id)?;
-            grown.remove(&id);
-            removed += 1;
-        }
-    }
+    Ok(())
 }
 
 /// Removes the vessel, restores friction, and lets the bonded sample relax.

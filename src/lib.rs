@@ -9,7 +9,8 @@
 /// Bumped whenever a change alters what a test computes beyond rounding (a contact law, a lab procedure), so
 /// that a calibration journal written before it is not replayed as current. 2: smooth-joint contacts that form
 /// during a run take up the joint's slip and are capped in stress; shear runs go past the elastic rise. 3:
-/// a ball meets a bounded wall's edge (shear boxes); the closure test's contact closure is weighted by force.
+/// genesis installs its isotropic stress again after each round of floater growth, so every specimen
+/// changes; a ball meets a bounded wall's edge (shear boxes); the closure's contact closure is force-weighted.
 pub const RESULTS_REVISION: u32 = 3;
 
 pub mod ball;

@@ -95,6 +95,37 @@ fn a_porosity_denser_than_jamming_ends_at_jamming_and_says_so() {
     }
 }
 
+/// The stress the vessel's faces carry when the bonds go in is the one asked for (within 10%), at the default
+/// and at four times it, on three seeds: floaters grown into place must not press the packing harder.
+#[test]
+fn genesis_ends_at_the_isotropic_stress_it_was_asked_for() {
+    for stress in [0.1e6, 0.4e6] {
+        for seed in 1..=3 {
+            let mut m = table2();
+            m.porosity = 0.18;
+            m.seed = seed;
+            m.specimen.diameter = Some(0.03);
+            m.specimen.height = 0.06;
+            let shape = SpecimenShape::from_micro(&m, 2).unwrap();
+            let options = GenesisOptions {
+                isotropic_stress: stress,
+                ..Default::default()
+            };
+            let packing = pack::<D2>(&Material::from_micro(&m), shape, &options).unwrap();
+            let report = packing.report();
+            println!(
+                "asked {stress:.3e} Pa, seed {seed}: {:.4e} Pa, {} floaters grown, {} removed",
+                report.isotropic_stress, report.floaters_grown, report.floaters_removed
+            );
+            assert!(
+                (report.isotropic_stress / stress - 1.0).abs() < 0.1,
+                "asked {stress} Pa, seed {seed}: the vessel reads {} Pa",
+                report.isotropic_stress
+            );
+        }
+    }
+}
+
 /// Balls sized for a porosity of 0.95 stay apart even after growing: refused, naming the field.
 #[test]
 fn a_porosity_that_leaves_most_balls_loose_is_refused() {

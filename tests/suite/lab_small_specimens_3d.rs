@@ -83,6 +83,25 @@ fn a_porosity_looser_than_jamming_grows_until_it_carries_the_stress_and_says_so(
     assert!(note.expect("a missed target is reported").contains("grew"));
 }
 
+/// The cylinder's vessel reads the isotropic stress asked for (within 10%) when the bonds go in, on two seeds;
+/// the 2D test of the same name says why it could be off.
+#[test]
+fn genesis_ends_at_the_isotropic_stress_it_was_asked_for() {
+    for seed in [1, 2] {
+        let s = cylinder(&MicroParams { seed, ..table2() }, default_stress());
+        println!(
+            "seed {seed}: {:.4e} Pa for {:.4e} asked",
+            s.report.isotropic_stress,
+            default_stress()
+        );
+        assert!(
+            (s.report.isotropic_stress / default_stress() - 1.0).abs() < 0.1,
+            "seed {seed}: the vessel reads {} Pa",
+            s.report.isotropic_stress
+        );
+    }
+}
+
 fn ucs_of(m: &MicroParams, isotropic_stress: f64) -> UniaxialResult {
     uniaxial(
         &cylinder(m, isotropic_stress),

@@ -26,9 +26,6 @@ use super::journal::{Journal, Record};
 use super::targets::{TargetKind, Targets, TestKind, Tier};
 use crate::Failure;
 
-/// A calibration stops the compression once the stress has fallen this far below the peak: what the targets
-/// need is the peak (the softening after it costs steps and tells them nothing).
-const STOP_FRACTION: f64 = 0.8;
 /// At most this many packings are kept (a 3D one is some megabytes).
 const CACHED_PACKINGS: usize = 6;
 /// Recorded curves are thinned to about this many points for the journal and the report.
@@ -447,9 +444,10 @@ impl<'a> Runner<'a> {
         let err = |e: rockdem::Error| e.to_string();
         let mut specimen = bond(packing, &plan.material).map_err(err)?;
         specimen.world.set_threads(threads).map_err(err)?;
+        // The stop `calibrate measure` uses: stopping at 0.8 of the peak took a dip before the peak for failure
+        // on some packings, and the micro.toml written then measured another E and UCS than had been reached.
         let loading = LoadingOptions {
             strain_rate: plan.strain_rate,
-            stop_fraction: STOP_FRACTION,
             ..LoadingOptions::default()
         };
         let joint = || joint_params(&plan.micro);
