@@ -808,20 +808,23 @@ fn hold_floaters_at_stress<S: Space>(
 ) -> Result<(usize, usize)> {
     install_isotropic_stress(world, vessel, stress, modulus)?;
     let mut grown = BTreeSet::new();
-    let loose = |w: &World<S>| floaters(w).len() as f64 / w.balls().len() as f64;
+    let share = |w: &World<S>, loose: &[u64]| loose.len() as f64 / w.balls().len() as f64;
+    let mut loose = floaters(world);
     for _ in 0..FLOATER_ROUNDS_AT_STRESS {
         // Most balls loose: the packing is too loose to hold; growth would not save it (refused by the caller).
-        if loose(world) <= FLOATERS_LEFT || loose(world) > 0.5 {
+        let fraction = share(world, &loose);
+        if fraction <= FLOATERS_LEFT || fraction > 0.5 {
             break;
         }
         grow_floaters(world, &mut grown)?;
         install_isotropic_stress(world, vessel, stress, modulus)?;
+        loose = floaters(world);
     }
     // Removing more would leave holes (a specimen a few balls across can have 7% loose after every round):
     // those grow until held instead, and the stress ends above the one asked.
     let mut removed = 0;
-    if loose(world) <= FLOATERS_REMOVED {
-        removed += remove_balls(world, floaters(world), &mut grown)?;
+    if share(world, &loose) <= FLOATERS_REMOVED {
+        removed += remove_balls(world, loose, &mut grown)?;
     }
     // A ball removed can leave a neighbour it held loose: that one grows rather than going too, or the
     // removals cascade through a small specimen (76 balls went down to 71 and no longer carried a joint test).

@@ -37,6 +37,17 @@ pub enum Patch<V> {
     Box(V),
 }
 
+impl<V: Vector> Patch<V> {
+    /// The point of the patch nearest to `tangential`, a point of the wall's plane measured from its `point`.
+    fn nearest(&self, tangential: V) -> V {
+        match *self {
+            Patch::Plane => tangential,
+            Patch::Disk(e) => tangential * (e / tangential.norm()).min(1.0),
+            Patch::Box(half) => V::from_fn(|k| tangential.get(k).clamp(-half.get(k), half.get(k))),
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Wall<S: Space> {
     pub point: S::V,
@@ -122,27 +133,15 @@ impl<S: Space> Wall<S> {
     /// stress on a 1 MPa joint). `None` beyond the patch behind the plane.
     #[inline(always)]
     pub(crate) fn reach(&self, x: S::V) -> Option<(S::V, f64)> {
-        let r = x - self.point;
-        let s = r.dot(self.normal);
-        let tangential = r - self.normal * s;
-        let (on_patch, nearest) = match self.patch {
-            Patch::Plane => (true, tangential),
-            Patch::Disk(e) => {
-                let t = tangential.norm();
-                (t <= e, tangential * (e / t).min(1.0))
-            }
-            Patch::Box(half) => (
-                (0..S::V::LEN).all(|k| tangential.get(k).abs() <= half.get(k)),
-                S::V::from_fn(|k| tangential.get(k).clamp(-half.get(k), half.get(k))),
-            ),
-        };
-        if on_patch {
+        if let Some(s) = self.distance_within(x, 0.0) {
             return Some((self.normal, s));
         }
+        let r = x - self.point;
+        let s = r.dot(self.normal);
         if s <= 0.0 {
             return None;
         }
-        let from_edge = r - nearest;
+        let from_edge = r - self.patch.nearest(r - self.normal * s);
         let distance = from_edge.norm();
         Some((from_edge * (1.0 / distance), distance))
     }
