@@ -42,7 +42,9 @@
  *   versioned result struct of scalars; the strength tests' curves reach a host through the progress
  *   callback of rd_loading_options, the joint tests' are handed whole, after the test, to the curve callback
  *   of rd_closure_options and rd_shear_options. The joint tests were added to ABI version 1 without changing
- *   anything that was there.
+ *   anything that was there. ABI version 2 added density_scaling to rd_loading_options, rd_closure_options
+ *   and rd_shear_options: a program built against a version 1 header passes their old struct_size, which is
+ *   refused; rebuilt, it gets density scaling by default from the rd_*_default functions.
  * - Callbacks run on the calling thread, during the call that was given them; what they are handed is valid
  *   only until they return, and they must return normally (no longjmp, no C++ exception).
  */
@@ -68,7 +70,7 @@
 /**
  * The ABI version: raised whenever a change could break a program built against an older header.
  */
-#define RD_ABI_VERSION 1
+#define RD_ABI_VERSION 2
 
 /**
  * What a call did. The numbers never change meaning; new kinds of failure get new numbers.
@@ -246,6 +248,12 @@ typedef struct {
    */
   rd_progress_fn progress;
   void *progress_user;
+  /**
+   * Density scaling for these quasi-static tests: the balls whose own critical timestep is below this
+   * quantile of all the balls' are loaded as if heavy enough to reach it, so they no longer set the
+   * timestep; in [0, 1], 0 loads every ball with its true inertia.
+   */
+  double density_scaling;
 } rd_loading_options;
 
 /**
@@ -675,6 +683,10 @@ typedef struct {
    */
   rd_progress_fn progress;
   void *progress_user;
+  /**
+   * Density scaling, as rd_loading_options.density_scaling (0.9 by default, 0 for the true inertia).
+   */
+  double density_scaling;
 } rd_closure_options;
 
 /**
@@ -901,6 +913,10 @@ typedef struct {
    * shear_displacement.
    */
   double slip_multiple;
+  /**
+   * Density scaling, as rd_loading_options.density_scaling (0.9 by default, 0 for the true inertia).
+   */
+  double density_scaling;
 } rd_shear_options;
 
 /**
@@ -1041,7 +1057,8 @@ rd_status rd_specimen_world(const rd_specimen *specimen,
 
 /**
  * Fills `out` with the kernel's loading defaults (strain rate 0.2 /s, max strain 0.05, stop at 0.7 of the
- * peak, a point every 50 steps, no progress callback) and its struct_size.
+ * peak, a point every 50 steps, no progress callback, density scaling to the 0.9 quantile) and its
+ * struct_size.
  */
 rd_status rd_loading_options_default(rd_loading_options *out);
 
@@ -1055,7 +1072,8 @@ rd_status rd_test_uniaxial(const rd_specimen *specimen,
 
 /**
  * Runs one test per confining stress (`n` >= 3 of them, distinct, `confining` [Pa]); `peaks_out` receives the `n`
- * peak axial stresses sigma_1 [Pa].
+ * peak axial stresses sigma_1 [Pa]. `calibrate measure triaxial` sets options.density_scaling to 0: scaled
+ * inertia lets the confining walls overshoot for a moment at the peak.
  */
 rd_status rd_test_triaxial(const rd_specimen *specimen,
                            const double *confining,
@@ -1465,7 +1483,7 @@ rd_status rd_world_get_joint_contacts(const rd_world *world,
 
 /**
  * Fills `out` with the kernel's closure defaults (to 2 MPa, fits above a tenth of it, strain rate 0.2 /s, a
- * point every 50 steps, no callbacks) and its struct_size.
+ * point every 50 steps, no callbacks, density scaling to the 0.9 quantile) and its struct_size.
  */
 rd_status rd_closure_options_default(rd_closure_options *out);
 
@@ -1483,7 +1501,8 @@ rd_status rd_test_closure(const rd_specimen *specimen,
 
 /**
  * Fills `out` with the kernel's direct-shear defaults (one run at 1 MPa, to 3 mm at 0.1 m/s, a point every
- * 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks) and its struct_size.
+ * 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks, density scaling to the 0.9
+ * quantile) and its struct_size.
  */
 rd_status rd_shear_options_default(rd_shear_options *out);
 

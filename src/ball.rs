@@ -211,11 +211,13 @@ impl<S: Space> Balls<S> {
         self.radius.iter().copied().fold(0.0, f64::max)
     }
 
-    pub fn kinetic_energy(&self) -> f64 {
+    /// Kinetic energy with each ball's inertia multiplied by its factor in `scale` (1 where it has none).
+    pub fn kinetic_energy(&self, scale: &[f64]) -> f64 {
         (0..self.len())
             .map(|i| {
-                0.5 * self.mass[i] * self.velocity[i].norm2()
-                    + 0.5 * self.inertia[i] * self.spin[i].norm2()
+                let f = scale.get(i).copied().unwrap_or(1.0);
+                0.5 * f * self.mass[i] * self.velocity[i].norm2()
+                    + 0.5 * f * self.inertia[i] * self.spin[i].norm2()
             })
             .sum()
     }

@@ -882,6 +882,7 @@ fn release<S: Space>(world: &mut World<S>, m: &Material) -> Result<()> {
     let settings = Settings {
         linear: m.linear,
         local_damping: m.local_damping,
+        density_scaling: None,
         ..world.settings().clone()
     };
     world.set_settings(settings)?;

@@ -11,7 +11,8 @@
 /// during a run take up the joint's slip and are capped in stress; shear runs go past the elastic rise. 3:
 /// genesis installs its isotropic stress again after each round of floater growth, so every specimen
 /// changes; a ball meets a bounded wall's edge (shear boxes); the closure's contact closure is force-weighted.
-pub const RESULTS_REVISION: u32 = 3;
+/// 4: the lab tests load with density scaling (`lab::DENSITY_SCALING`).
+pub const RESULTS_REVISION: u32 = 4;
 
 pub mod ball;
 pub mod checkpoint;

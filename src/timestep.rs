@@ -4,6 +4,11 @@
 //! rotational stiffness. Dashpots shrink it further (`World::dashpot_factor`): a damped step is stable only
 //! while `w dt < 2 (sqrt(1 + zeta^2) - zeta)`.
 //!
+//! Density scaling (quasi-static tests only, physics.md) gives each ball whose own critical timestep is below
+//! a target the inertia, mass and moment of inertia alike, that makes it the target: the timestep is then set
+//! by the target, not by the lightest, most-connected ball. Each ball's factor follows its stiffness, so it is
+//! worked out whenever the stiffness sums are.
+//!
 //! `K` sums the stiffness of every pair in the neighbour list, touching or only within the Verlet skin: a
 //! contact that closes during the next step is then already paid for, which the explicit scheme needs since
 //! the step is fixed before the contact exists. The estimate is conservative by the share of open pairs.
@@ -33,5 +38,16 @@ pub fn min_dt(a: (f64, usize), b: (f64, usize)) -> (f64, usize) {
         a
     } else {
         b
+    }
+}
+
+/// The factor a ball's inertia is multiplied by so that its critical timestep `dt` reaches `target` (1 where it
+/// already does, or where nothing holds the ball).
+#[inline(always)]
+pub fn inertia_scale(dt: f64, target: f64) -> f64 {
+    if dt >= target {
+        1.0
+    } else {
+        (target / dt).powi(2)
     }
 }

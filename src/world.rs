@@ -26,6 +26,7 @@ use crate::grid::{morton_order, near_pairs};
 use crate::joint::{Joint, JointRule, Joints};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
+use crate::timestep::ball_critical_dt;
 use crate::wall::{sum_wall_forces, wall_pass, wall_stiffness, Wall, WallMotion};
 
 #[derive(Clone, Debug)]
@@ -45,6 +46,10 @@ pub struct Settings<S: Space> {
     pub skin: Option<f64>,
     /// Ball-ball linear contact parameters.
     pub linear: LinearParams,
+    /// Density scaling to this target timestep [s], for quasi-static tests only (physics.md): a ball whose own
+    /// critical timestep is shorter moves as if its mass and moment of inertia were large enough to make it
+    /// the target (gravity still pulls on the true mass, and dashpots damp with it). `None` for dynamics.
+    pub density_scaling: Option<f64>,
 }
 
 impl<S: Space> Default for Settings<S> {
@@ -58,6 +63,7 @@ impl<S: Space> Default for Settings<S> {
             max_dt: 1e-3,
             skin: None,
             linear: LinearParams::new(1e8, 1.0, 0.5),
+            density_scaling: None,
         }
     }
 }
@@ -85,6 +91,9 @@ impl<S: Space> Settings<S> {
         positive("settings.max_dt", self.max_dt)?;
         if let Some(skin) = self.skin {
             positive("settings.skin", skin)?;
+        }
+        if let Some(dt) = self.density_scaling {
+            positive("settings.density_scaling", dt)?;
         }
         self.linear.validate("settings.linear")
     }
@@ -156,6 +165,8 @@ struct Scratch<S: Space> {
     moment: Vec<S::A>,
     /// The fixed stiffness plus the joints', when there are joints.
     stiffness: Vec<BallStiffness>,
+    /// Density scaling's inertia factors, when this step works them out.
+    scale: Vec<f64>,
 }
 
 impl<S: Space> Scratch<S> {
@@ -192,6 +203,8 @@ pub struct World<S: Space> {
     stiffness: Option<FixedStiffness>,
     critical_dt: f64,
     limiting_ball: usize,
+    /// Density scaling's factor on each ball's inertia, empty without it.
+    inertia_scale: Vec<f64>,
     dt: f64,
     max_speed: f64,
     time: f64,
@@ -224,6 +237,7 @@ impl<S: Space> Clone for World<S> {
             stiffness: self.stiffness.clone(),
             critical_dt: self.critical_dt,
             limiting_ball: self.limiting_ball,
+            inertia_scale: self.inertia_scale.clone(),
             dt: self.dt,
             max_speed: self.max_speed,
             time: self.time,
@@ -244,12 +258,14 @@ impl<S: Space> Clone for World<S> {
 }
 
 crate::checkpoint::persist!([S: Space] Settings<S> {
-    gravity, local_damping, safety, fixed_dt, min_dt, max_dt, skin, linear
+    gravity, local_damping, safety, fixed_dt, min_dt, max_dt, skin, linear, density_scaling
 });
 crate::checkpoint::persist!([S: Space] BondBreak<S> {
     step, time, position, mode, balls, sigma, tau, on_joint
 });
-crate::checkpoint::persist!([S: Space] Scratch<S> { position, velocity, spin, force, moment, stiffness });
+crate::checkpoint::persist!([S: Space] Scratch<S> {
+    position, velocity, spin, force, moment, stiffness, scale
+});
 crate::checkpoint::persist!([] FixedStiffness { sums, critical });
 
 impl<S: Space> crate::checkpoint::Checkpoint for World<S> {
@@ -273,6 +289,7 @@ impl<S: Space> Persist for World<S> {
         self.stiffness.put(out);
         self.critical_dt.put(out);
         self.limiting_ball.put(out);
+        self.inertia_scale.put(out);
         self.dt.put(out);
         self.max_speed.put(out);
         self.time.put(out);
@@ -296,6 +313,7 @@ impl<S: Space> Persist for World<S> {
             stiffness: Persist::take(r)?,
             critical_dt: Persist::take(r)?,
             limiting_ball: Persist::take(r)?,
+            inertia_scale: Persist::take(r)?,
             dt: Persist::take(r)?,
             max_speed: Persist::take(r)?,
             time: Persist::take(r)?,
@@ -334,6 +352,7 @@ impl<S: Space> World<S> {
             stiffness: None,
             critical_dt: f64::INFINITY,
             limiting_ball: 0,
+            inertia_scale: vec![],
             dt: 0.0,
             max_speed: 0.0,
             time: 0.0,
@@ -653,6 +672,49 @@ impl<S: Space> World<S> {
         self.dt
     }
 
+    /// Each ball's own critical timestep, from its true inertia and the stiffness of the last force pass (by
+    /// ball index; infinite for a ball nothing holds): what a density-scaling target is chosen from.
+    pub fn ball_critical_timesteps(&self) -> Vec<f64> {
+        let sums = match &self.stiffness {
+            _ if !self.joints.contacts.is_empty() => &self.scratch.stiffness,
+            Some(f) => &f.sums,
+            None => return vec![f64::INFINITY; self.balls.len()],
+        };
+        let b = &self.balls;
+        (0..sums.len().min(b.len()))
+            .map(|i| ball_critical_dt(b.mass[i], b.inertia[i], sums[i].kt, sums[i].kr, b.fixity[i]))
+            .collect()
+    }
+
+    /// Density scaling to the `quantile` (in [0, 1]) of the balls' own critical timesteps, so that the balls
+    /// below it, the lightest or most-connected, no longer set the timestep; `None` turns it off. Nothing
+    /// holds any ball yet: nothing to scale, and it stays off.
+    pub fn scale_density_to_quantile(&mut self, quantile: Option<f64>) -> Result<()> {
+        let target = match quantile {
+            Some(q) if (0.0..=1.0).contains(&q) => {
+                let mut dts: Vec<f64> = self
+                    .ball_critical_timesteps()
+                    .into_iter()
+                    .filter(|dt| dt.is_finite())
+                    .collect();
+                dts.sort_by(f64::total_cmp);
+                let k = ((dts.len().max(1) - 1) as f64 * q).round() as usize;
+                dts.get(k).copied()
+            }
+            Some(q) => {
+                return Err(Error::invalid(
+                    "density_scaling",
+                    format!("quantile {q} is not in [0, 1]"),
+                ))
+            }
+            None => None,
+        };
+        self.set_settings(Settings {
+            density_scaling: target,
+            ..self.settings.clone()
+        })
+    }
+
     /// The critical timestep from the last force pass, and the id of the ball that sets it.
     pub fn critical_timestep(&self) -> (f64, Option<u64>) {
         (
@@ -883,8 +945,24 @@ impl<S: Space> World<S> {
         self.joints.contacts.len()
     }
 
+    /// Kinetic energy of the balls as they move: with density scaling, of their scaled inertia.
     pub fn kinetic_energy(&self) -> f64 {
-        self.balls.kinetic_energy()
+        self.balls.kinetic_energy(&self.inertia_scale)
+    }
+
+    /// Density scaling's effect: the scaled over the true mass of all balls, and the largest factor on one.
+    pub fn density_scaling(&self) -> (f64, f64) {
+        let m = &self.balls.mass;
+        let scaled: f64 = (0..m.len()).map(|i| m[i] * self.scale_of(i)).sum();
+        let largest = self.inertia_scale.iter().copied().fold(1.0, f64::max);
+        (
+            scaled / m.iter().sum::<f64>().max(f64::MIN_POSITIVE),
+            largest,
+        )
+    }
+
+    fn scale_of(&self, i: usize) -> f64 {
+        self.inertia_scale.get(i).copied().unwrap_or(1.0)
     }
 
     /// Touching contacts of each ball (ball-ball, intact bonds, loaded smooth joints, walls), by ball index.
@@ -1118,7 +1196,8 @@ impl<S: Space> World<S> {
 
         // 2. Law of motion.
         let clock = Instant::now();
-        if let Some(i) = law_of_motion(&self.balls, &self.settings, dt, &mut self.scratch) {
+        let scale = &self.inertia_scale[..if self.inertia_scale.len() == n { n } else { 0 }];
+        if let Some(i) = law_of_motion(&self.balls, scale, &self.settings, dt, &mut self.scratch) {
             return Err(self.ball_fault(step, i, "position or velocity is no longer finite"));
         }
         self.times.motion += clock.elapsed();
@@ -1242,6 +1321,7 @@ impl<S: Space> World<S> {
         // The critical timestep. The stiffness of linear contacts, intact bonds and walls is fixed from one
         // list build to the next (or to a bond's break), so it is summed only then; a joint's changes as it
         // closes, so it is added in every step.
+        let scaling = self.settings.density_scaling;
         let fresh = match &self.stiffness {
             Some(_) if !rebuild => None,
             _ => Some(fixed_stiffness(
@@ -1251,10 +1331,12 @@ impl<S: Space> World<S> {
                 &bond_model,
                 &self.bonds.contacts,
                 (&self.walls, wall_contacts),
-                &self.balls,
+                (&self.balls, scaling, &mut self.scratch.scale),
             )),
         };
         let fixed = fresh.as_ref().or(self.stiffness.as_ref());
+        // Density scaling's factors follow the stiffness, so they change where it is summed again.
+        let rescaled = fresh.is_some() || !joint_contacts.is_empty();
         let critical = match fixed {
             Some(f) if joint_contacts.is_empty() => f.critical,
             Some(f) => {
@@ -1263,7 +1345,7 @@ impl<S: Space> World<S> {
                 sums.clone_from(&f.sums);
                 let states = &joint_contacts.state.nxt;
                 add_stiffness(sums, joint_contacts, states, &joint_model, &view);
-                critical_dt(&self.balls, sums)
+                critical_dt(&self.balls, sums, scaling, &mut self.scratch.scale)
             }
             None => (f64::INFINITY, 0),
         };
@@ -1331,6 +1413,9 @@ impl<S: Space> World<S> {
         std::mem::swap(&mut b.spin, &mut s.spin);
         std::mem::swap(&mut b.force, &mut s.force);
         std::mem::swap(&mut b.moment, &mut s.moment);
+        if rescaled {
+            std::mem::swap(&mut self.inertia_scale, &mut s.scale);
+        }
         self.critical_dt = critical.0 * self.dashpot_factor();
         self.limiting_ball = critical.1;
         self.max_speed = speed;
@@ -1464,7 +1549,7 @@ fn fixed_stiffness<S: Space, L: PairModel<S>, B: PairModel<S>>(
     bond_model: &B,
     bonds: &PairContacts<B::State, S>,
     (walls, wall_contacts): (&[Wall<S>], &WallContacts<S>),
-    balls: &Balls<S>,
+    (balls, scaling, scale): (&Balls<S>, Option<f64>, &mut Vec<f64>),
 ) -> FixedStiffness {
     let mut sums = vec![BallStiffness::default(); view.radius.len()];
     add_stiffness(&mut sums, linear, &linear.state.cur, linear_model, view);
@@ -1473,7 +1558,7 @@ fn fixed_stiffness<S: Space, L: PairModel<S>, B: PairModel<S>>(
         wall_stiffness(walls, wall_contacts, k, view.radius, view.mass)
     });
     FixedStiffness {
-        critical: critical_dt(balls, &sums),
+        critical: critical_dt(balls, &sums, scaling, scale),
         sums,
     }
 }
@@ -1482,6 +1567,7 @@ fn fixed_stiffness<S: Space, L: PairModel<S>, B: PairModel<S>>(
 /// ball whose new state is not finite.
 fn law_of_motion<S: Space>(
     b: &Balls<S>,
+    scale: &[f64],
     s: &Settings<S>,
     dt: f64,
     out: &mut Scratch<S>,
@@ -1501,17 +1587,18 @@ fn law_of_motion<S: Space>(
         .enumerate()
         .with_min_len(GRAIN)
         .filter_map(|(i, ((x, v), w))| {
+            let inertial = scale.get(i).copied().unwrap_or(1.0);
             *v = if b.fixity[i].translation {
                 b.velocity[i]
             } else {
                 let f = b.force[i] + b.external_force[i] + s.gravity * b.mass[i];
-                b.velocity[i] + f.zip_map(b.velocity[i], damp) * (dt / b.mass[i])
+                b.velocity[i] + f.zip_map(b.velocity[i], damp) * (dt / (b.mass[i] * inertial))
             };
             *w = if b.fixity[i].rotation {
                 b.spin[i]
             } else {
                 let m = b.moment[i] + b.external_moment[i];
-                b.spin[i] + m.zip_map(b.spin[i], damp) * (dt / b.inertia[i])
+                b.spin[i] + m.zip_map(b.spin[i], damp) * (dt / (b.inertia[i] * inertial))
             };
             *x = b.position[i] + *v * dt;
             (!(x.is_finite() && v.is_finite() && w.is_finite())).then_some(i)

@@ -95,6 +95,11 @@ struct MeasureArgs {
     /// Shear: the velocity of the upper box, e.g. "0.1 m/s" [default: the kernel's].
     #[arg(long)]
     shear_velocity: Option<String>,
+    /// Density scaling for the quasi-static loading: "off" (every ball with its true inertia) or the
+    /// quantile of the balls' own critical timesteps below which a ball is made heavier, e.g. 0.5 [default:
+    /// the kernel's, 0.9; off for triaxial, whose servo walls do not keep up with scaled inertia at failure].
+    #[arg(long)]
+    density_scaling: Option<String>,
     /// Save VTK frames of the running test here (`.vtu`, with a `.pvd` series per test for ParaView).
     #[arg(long)]
     vtk: Option<PathBuf>,
@@ -226,20 +231,31 @@ fn request(args: &MeasureArgs) -> Result<Request, Failure> {
                 .into(),
         ));
     }
-    let defaults = LoadingOptions::default();
+    let defaults = match args.test {
+        Test::Triaxial => LoadingOptions::triaxial(),
+        _ => LoadingOptions::default(),
+    };
     let strain_rate = match &args.strain_rate {
         Some(text) => measure::parse_strain_rate(text)?,
         None => defaults.strain_rate,
     };
+    let density_scaling = match args.density_scaling.as_deref() {
+        Some(text) => measure::parse_density_scaling(text)?,
+        None => defaults.density_scaling,
+    };
     let loading = LoadingOptions {
         strain_rate,
+        density_scaling,
         ..defaults
     };
     let mut closure = ClosureOptions {
         loading,
         ..ClosureOptions::default()
     };
-    let mut shear = ShearOptions::default();
+    let mut shear = ShearOptions {
+        density_scaling,
+        ..ShearOptions::default()
+    };
     match (&args.normal_stress, args.test) {
         (Some(text), Test::Shear) => shear.normal_stresses = joints::parse_normal_stresses(text)?,
         (Some(text), _) => closure.max_stress = joints::parse_max_stress(text)?,

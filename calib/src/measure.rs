@@ -116,6 +116,20 @@ pub fn parse_strain_rate(text: &str) -> Result<f64, Failure> {
     parse_positive("strain-rate", text, Dimension::StrainRate)
 }
 
+/// `off`, or a quantile in [0, 1].
+pub fn parse_density_scaling(text: &str) -> Result<Option<f64>, Failure> {
+    let text = text.trim();
+    if text == "off" {
+        return Ok(None);
+    }
+    match text.parse::<f64>() {
+        Ok(q) if (0.0..=1.0).contains(&q) => Ok(Some(q)),
+        _ => Err(Failure::Input(format!(
+            "--density-scaling: {text:?} is neither off nor a quantile in [0, 1]"
+        ))),
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Output {
     pub test: &'static str,
@@ -125,6 +139,9 @@ pub struct Output {
     /// The platens' strain rate; the shear test has none (its box moves at a velocity).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strain_rate_per_s: Option<f64>,
+    /// Density scaling's quantile (`LoadingOptions::density_scaling`), absent with the true inertia.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_scaling_quantile: Option<f64>,
     /// The specimen as the test received it.
     pub balls: usize,
     pub contacts: usize,
@@ -158,6 +175,10 @@ pub struct UcsOutput {
     /// (UCS at half rate - UCS) / UCS: near zero when the loading is quasi-static.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ucs_rate_change: Option<f64>,
+    /// Density scaling's inertial over the true mass, and the largest kinetic energy over the platens' work
+    /// on the way to the peak: how quasi-static the loading stayed.
+    pub inertial_mass_ratio: f64,
+    pub kinetic_over_work: f64,
     /// Nominal cross-section that turns platen force into stress.
     #[serde(skip)]
     pub area: f64,
@@ -305,6 +326,7 @@ fn run<S: Space>(
         dim: S::DIM,
         result,
         strain_rate_per_s: (req.test != Test::Shear).then_some(req.loading.strain_rate),
+        density_scaling_quantile: req.loading.density_scaling,
         balls: specimen.world.balls().len(),
         contacts: specimen.world.contact_count(),
         bonds: specimen.world.bond_count(),
@@ -369,6 +391,8 @@ fn ucs<S: Space>(
         breaks_shear: full.breaks.shear,
         ucs_half_rate_pa: half.as_ref().map(|h| h.ucs),
         ucs_rate_change: half.as_ref().map(|h| (h.ucs - full.ucs) / full.ucs),
+        inertial_mass_ratio: full.quasistatic.mass_scale,
+        kinetic_over_work: full.quasistatic.kinetic_over_work,
         area: full.area,
         curve: full.curve,
         half_rate_curve: half.map(|h| h.curve),

@@ -55,6 +55,13 @@ pub fn table(out: &Output) -> String {
         text.push_str(&row("strain rate", format!("{rate} /s")));
     }
     text.push_str(&row(
+        "density scaling",
+        out.density_scaling_quantile
+            .map_or("off (true inertia)".into(), |q| {
+                format!("to the {q} quantile of the balls' critical timesteps")
+            }),
+    ));
+    text.push_str(&row(
         "total",
         format!("{} steps, {:.1} s", out.steps, out.wall_s),
     ));
@@ -74,6 +81,14 @@ fn ucs_rows(u: &UcsOutput) -> String {
     text += &row("UCS", mpa(u.ucs_pa));
     text += &row("peak strain", format!("{:.3} %", 100.0 * u.peak_strain));
     text += &row("bond breaks", breaks(u.breaks_tension, u.breaks_shear));
+    text += &row(
+        "quasi-static",
+        format!(
+            "inertial mass {:.3} x the true, kinetic energy at most {:.2} % of the work to the peak",
+            u.inertial_mass_ratio,
+            100.0 * u.kinetic_over_work
+        ),
+    );
     if let (Some(half), Some(change)) = (u.ucs_half_rate_pa, u.ucs_rate_change) {
         text += &row(
             "UCS at half rate",

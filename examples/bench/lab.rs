@@ -8,7 +8,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
-use rockdem::lab::{direct_shear, uniaxial, LoadingOptions, ShearOptions};
+use rockdem::lab::{direct_shear, uniaxial, CurvePoint, LoadingOptions, ShearOptions};
 use rockdem::micro::MicroParams;
 use rockdem::{Error, Space, D2, D3};
 
@@ -21,8 +21,14 @@ struct Timed {
     balls: usize,
     genesis_s: f64,
     genesis_steps: u64,
-    test_s: f64,
-    test_steps: u64,
+    tests: Vec<Test>,
+}
+
+/// One test of the specimen.
+struct Test {
+    label: String,
+    seconds: f64,
+    steps: u64,
     results: Vec<(&'static str, f64)>,
 }
 
@@ -34,10 +40,20 @@ pub fn run(args: &Args) -> rockdem::Result<String> {
     let micro = MicroParams::from_path(path).map_err(|e| Error::invalid("micro", e.to_string()))?;
     let threads = usize::try_from(args.threads)
         .map_err(|_| Error::invalid("threads", "too many for this platform"))?;
+    let scalings = args
+        .density_scaling
+        .iter()
+        .map(|q| match q.as_str() {
+            "off" => Ok(None),
+            q => q.parse::<f64>().map(Some).map_err(|_| {
+                Error::invalid("density_scaling", format!("{q:?} is not a quantile or off"))
+            }),
+        })
+        .collect::<rockdem::Result<Vec<_>>>()?;
     let t = if args.dim == 2 {
-        timed::<D2>(args.scene, &micro, threads)?
+        timed::<D2>(args.scene, &micro, threads, &scalings)?
     } else {
-        timed::<D3>(args.scene, &micro, threads)?
+        timed::<D3>(args.scene, &micro, threads, &scalings)?
     };
     Ok(report(args, path, &t))
 }
@@ -46,6 +62,7 @@ fn timed<S: Space>(
     scene: SceneKind,
     micro: &MicroParams,
     threads: usize,
+    scalings: &[Option<f64>],
 ) -> rockdem::Result<Timed> {
     let shape = SpecimenShape::from_micro(micro, S::DIM)?;
     let options = GenesisOptions {
@@ -55,19 +72,36 @@ fn timed<S: Space>(
     let clock = Instant::now();
     let specimen: Specimen<S> = generate(&Material::from_micro(micro), shape, &options)?;
     let genesis_s = clock.elapsed().as_secs_f64();
-    let clock = Instant::now();
-    let (test_steps, results) = match scene {
-        SceneKind::Ucs => {
-            let r = uniaxial(&specimen, &LoadingOptions::default(), &mut |_| {})?;
-            let results = vec![
-                ("young_modulus_pa", r.young_modulus),
-                ("poisson_ratio", r.poisson_ratio),
-                ("ucs_pa", r.ucs),
-                ("peak_strain", r.peak_strain),
-            ];
-            (r.steps, results)
-        }
+    let tests = match scene {
+        SceneKind::Ucs => scalings
+            .iter()
+            .map(|&density_scaling| {
+                let clock = Instant::now();
+                let loading = LoadingOptions {
+                    density_scaling,
+                    ..LoadingOptions::default()
+                };
+                let r = uniaxial(&specimen, &loading, &mut |_| {})?;
+                Ok(Test {
+                    label: density_scaling.map_or("true inertia".into(), |q| {
+                        format!("density scaling to the {q} quantile")
+                    }),
+                    seconds: clock.elapsed().as_secs_f64(),
+                    steps: r.steps,
+                    results: vec![
+                        ("young_modulus_pa", r.young_modulus),
+                        ("poisson_ratio", r.poisson_ratio),
+                        ("ucs_pa", r.ucs),
+                        ("peak_strain", r.peak_strain),
+                        ("steps_to_peak", steps_to_peak(&r.curve)),
+                        ("mass_scaled_over_true", r.quasistatic.mass_scale),
+                        ("kinetic_over_work", r.quasistatic.kinetic_over_work),
+                    ],
+                })
+            })
+            .collect::<rockdem::Result<Vec<_>>>()?,
         _ => {
+            let clock = Instant::now();
             let joint = micro.joint.as_ref().ok_or_else(|| {
                 Error::invalid("micro.joint", "a shear test needs a [joint] section")
             })?;
@@ -80,35 +114,59 @@ fn timed<S: Space>(
                 .runs
                 .first()
                 .ok_or_else(|| Error::invalid("shear", "no run"))?;
-            let results = vec![
-                ("shear_stiffness_pa_m", run.shear_stiffness),
-                ("peak_shear_pa", run.peak_shear),
-                ("residual_shear_pa", run.residual_shear),
-            ];
-            (r.steps, results)
+            vec![Test {
+                label: "direct shear".into(),
+                seconds: clock.elapsed().as_secs_f64(),
+                steps: r.steps,
+                results: vec![
+                    ("shear_stiffness_pa_m", run.shear_stiffness),
+                    ("peak_shear_pa", run.peak_shear),
+                    ("residual_shear_pa", run.residual_shear),
+                ],
+            }]
         }
     };
     Ok(Timed {
         balls: specimen.world.balls().len(),
         genesis_s,
         genesis_steps: specimen.report.steps,
-        test_s: clock.elapsed().as_secs_f64(),
-        test_steps,
-        results,
+        tests,
     })
 }
 
+fn steps_to_peak(curve: &[CurvePoint]) -> f64 {
+    let peak = curve.iter().fold(
+        CurvePoint::default(),
+        |a, &p| if p.force > a.force { p } else { a },
+    );
+    peak.step as f64
+}
+
 fn report(args: &Args, micro: &Path, t: &Timed) -> String {
-    let rate = t.balls as f64 * t.test_steps as f64 / t.test_s;
+    let rate = |test: &Test| t.balls as f64 * test.steps as f64 / test.seconds;
     if args.json {
-        let results: Vec<String> = t
-            .results
+        let tests: Vec<String> = t
+            .tests
             .iter()
-            .map(|(k, v)| format!("\"{k}\":{}", num(*v)))
+            .map(|test| {
+                let results: Vec<String> = test
+                    .results
+                    .iter()
+                    .map(|(k, v)| format!("\"{k}\":{}", num(*v)))
+                    .collect();
+                format!(
+                    "{{\"label\":\"{}\",\"test_seconds\":{},\"test_steps\":{},\"particle_steps_per_s\":{},{}}}",
+                    test.label,
+                    num(test.seconds),
+                    test.steps,
+                    num(rate(test)),
+                    results.join(",")
+                )
+            })
             .collect();
         return format!(
             "{{\"scene\":\"{}\",\"dim\":{},\"threads\":{},\"micro\":\"{}\",\"balls\":{},\"genesis_seconds\":{},\
-             \"genesis_steps\":{},\"test_seconds\":{},\"test_steps\":{},\"particle_steps_per_s\":{},{}}}\n",
+             \"genesis_steps\":{},\"tests\":[{}]}}\n",
             args.scene.name(),
             args.dim,
             args.threads,
@@ -116,15 +174,11 @@ fn report(args: &Args, micro: &Path, t: &Timed) -> String {
             t.balls,
             num(t.genesis_s),
             t.genesis_steps,
-            num(t.test_s),
-            t.test_steps,
-            num(rate),
-            results.join(",")
+            tests.join(",")
         );
     }
     let mut o = format!(
-        "scene {} ({}D, {}), {} balls, {} threads\ngenesis  {:.2} s, {} steps\ntest     {:.2} s, {} steps, \
-         {:.4e} particle-steps/s\n",
+        "scene {} ({}D, {}), {} balls, {} threads\ngenesis  {:.2} s, {} steps\n",
         args.scene.name(),
         args.dim,
         micro.display(),
@@ -132,12 +186,18 @@ fn report(args: &Args, micro: &Path, t: &Timed) -> String {
         args.threads,
         t.genesis_s,
         t.genesis_steps,
-        t.test_s,
-        t.test_steps,
-        rate
     );
-    for (k, v) in &t.results {
-        o += &format!("  {k:<22} {v:.6e}\n");
+    for test in &t.tests {
+        o += &format!(
+            "test, {}: {:.2} s, {} steps, {:.4e} particle-steps/s\n",
+            test.label,
+            test.seconds,
+            test.steps,
+            rate(test)
+        );
+        for (k, v) in &test.results {
+            o += &format!("  {k:<22} {v:.6e}\n");
+        }
     }
     o
 }

@@ -97,6 +97,10 @@ struct Args {
     /// Ucs and shear: dimension of the specimen.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(2..=3))]
     dim: u64,
+    /// Ucs: density scaling's quantile (LoadingOptions::density_scaling), or `off`; several, comma-separated,
+    /// test the same specimen once each, so their results and times compare.
+    #[arg(long, value_delimiter = ',', default_value = "off")]
+    density_scaling: Vec<String>,
 }
 
 // ---- scene parameters -------------------------------------------------------------------------------------

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 use crate::ball::Balls;
 use crate::space::{Space, Vector};
-use crate::timestep::{ball_critical_dt, min_dt};
+use crate::timestep::{ball_critical_dt, inertia_scale, min_dt};
 
 /// Below this many items a parallel loop is not split further: rayon's overhead would exceed the work.
 pub const GRAIN: usize = 512;
@@ -730,14 +730,36 @@ pub fn add_wall_stiffness<S: Space>(
         });
 }
 
-/// The critical timestep of the balls with these stiffness sums, and the ball that sets it.
-pub fn critical_dt<S: Space>(b: &Balls<S>, sums: &[BallStiffness]) -> (f64, usize) {
+/// The critical timestep of the balls with these stiffness sums, and the ball that sets it. With density
+/// scaling to `target`, `scale` receives each ball's inertia factor and the timestep is the scaled one;
+/// without, `scale` is left empty.
+pub fn critical_dt<S: Space>(
+    b: &Balls<S>,
+    sums: &[BallStiffness],
+    scaling: Option<f64>,
+    scale: &mut Vec<f64>,
+) -> (f64, usize) {
+    let own = |i: usize, s: &BallStiffness| {
+        ball_critical_dt(b.mass[i], b.inertia[i], s.kt, s.kr, b.fixity[i])
+    };
+    let Some(target) = scaling else {
+        scale.clear();
+        return sums
+            .par_iter()
+            .enumerate()
+            .with_min_len(GRAIN)
+            .map(|(i, s)| (own(i, s), i))
+            .reduce(|| (f64::INFINITY, usize::MAX), min_dt);
+    };
+    scale.resize(sums.len(), 1.0);
     sums.par_iter()
+        .zip(scale.par_iter_mut())
         .enumerate()
         .with_min_len(GRAIN)
-        .map(|(i, s)| {
-            let dt = ball_critical_dt(b.mass[i], b.inertia[i], s.kt, s.kr, b.fixity[i]);
-            (dt, i)
+        .map(|(i, (s, f))| {
+            let dt = own(i, s);
+            *f = inertia_scale(dt, target);
+            (dt * f.sqrt(), i)
         })
         .reduce(|| (f64::INFINITY, usize::MAX), min_dt)
 }

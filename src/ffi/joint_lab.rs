@@ -81,6 +81,8 @@ pub struct rd_closure_options {
     /// reached (`step` starts again at the intact run).
     pub progress: rd_progress_fn,
     pub progress_user: *mut c_void,
+    /// Density scaling, as rd_loading_options.density_scaling (0.9 by default, 0 for the true inertia).
+    pub density_scaling: f64,
 }
 
 impl Versioned for rd_closure_options {}
@@ -97,11 +99,12 @@ fn closure_defaults() -> rd_closure_options {
         curve_user: std::ptr::null_mut(),
         progress: None,
         progress_user: std::ptr::null_mut(),
+        density_scaling: super::lab::density_scaling_out(d.loading.density_scaling),
     }
 }
 
 /// Fills `out` with the kernel's closure defaults (to 2 MPa, fits above a tenth of it, strain rate 0.2 /s, a
-/// point every 50 steps, no callbacks) and its struct_size.
+/// point every 50 steps, no callbacks, density scaling to the 0.9 quantile) and its struct_size.
 #[no_mangle]
 pub extern "C" fn rd_closure_options_default(out: *mut rd_closure_options) -> rd_status {
     guard(|| write(out, "out", closure_defaults()))
@@ -211,6 +214,7 @@ pub extern "C" fn rd_test_closure(
             loading: LoadingOptions {
                 strain_rate: o.strain_rate,
                 record_every: o.record_every,
+                density_scaling: super::lab::density_scaling_in(o.density_scaling),
                 ..ClosureOptions::default().loading
             },
         };
@@ -365,6 +369,8 @@ pub struct rd_shear_options {
     /// shears at least, so that its residual lies past the elastic rise: 4 by default, 0 to stop at
     /// shear_displacement.
     pub slip_multiple: f64,
+    /// Density scaling, as rd_loading_options.density_scaling (0.9 by default, 0 for the true inertia).
+    pub density_scaling: f64,
 }
 
 impl Versioned for rd_shear_options {}
@@ -389,11 +395,13 @@ fn shear_defaults() -> rd_shear_options {
         progress: None,
         progress_user: std::ptr::null_mut(),
         slip_multiple: d.slip_multiple,
+        density_scaling: super::lab::density_scaling_out(d.density_scaling),
     }
 }
 
 /// Fills `out` with the kernel's direct-shear defaults (one run at 1 MPa, to 3 mm at 0.1 m/s, a point every
-/// 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks) and its struct_size.
+/// 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks, density scaling to the 0.9
+/// quantile) and its struct_size.
 #[no_mangle]
 pub extern "C" fn rd_shear_options_default(out: *mut rd_shear_options) -> rd_status {
     guard(|| write(out, "out", shear_defaults()))
@@ -497,6 +505,7 @@ pub extern "C" fn rd_test_direct_shear(
             rule: joint_rule(o.rule, "rule")?,
             joint_offset: o.joint_offset,
             slip_multiple: o.slip_multiple,
+            density_scaling: super::lab::density_scaling_in(o.density_scaling),
         };
         let runs_out: Option<&mut [MaybeUninit<rd_shear_run>]> = if o.runs_out.is_null() {
             None

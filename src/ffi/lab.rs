@@ -282,12 +282,17 @@ pub struct rd_loading_options {
     /// Optional (NULL = none).
     pub progress: rd_progress_fn,
     pub progress_user: *mut c_void,
+    /// Density scaling for these quasi-static tests: the balls whose own critical timestep is below this
+    /// quantile of all the balls' are loaded as if heavy enough to reach it, so they no longer set the
+    /// timestep; in [0, 1], 0 loads every ball with its true inertia.
+    pub density_scaling: f64,
 }
 
 impl Versioned for rd_loading_options {}
 
 /// Fills `out` with the kernel's loading defaults (strain rate 0.2 /s, max strain 0.05, stop at 0.7 of the
-/// peak, a point every 50 steps, no progress callback) and its struct_size.
+/// peak, a point every 50 steps, no progress callback, density scaling to the 0.9 quantile) and its
+/// struct_size.
 #[no_mangle]
 pub extern "C" fn rd_loading_options_default(out: *mut rd_loading_options) -> rd_status {
     guard(|| {
@@ -300,6 +305,7 @@ pub extern "C" fn rd_loading_options_default(out: *mut rd_loading_options) -> rd
             record_every: d.record_every,
             progress: None,
             progress_user: std::ptr::null_mut(),
+            density_scaling: density_scaling_out(d.density_scaling),
         };
         super::write(out, "out", o)
     })
@@ -315,8 +321,18 @@ fn loading(
         max_strain: o.max_strain,
         stop_fraction: o.stop_fraction,
         record_every: o.record_every,
+        density_scaling: density_scaling_in(o.density_scaling),
     };
     Ok((kernel, reporter(o.progress, o.progress_user)))
+}
+
+/// A C density-scaling quantile, 0 for none (NaN and out-of-range values are left to the kernel's check).
+pub(crate) fn density_scaling_in(quantile: f64) -> Option<f64> {
+    (quantile != 0.0).then_some(quantile)
+}
+
+pub(crate) fn density_scaling_out(quantile: Option<f64>) -> f64 {
+    quantile.unwrap_or(0.0)
 }
 
 /// The kernel's progress handed to a C progress callback (none when `progress` is NULL).
@@ -449,7 +465,8 @@ impl From<&TriaxialResult> for rd_triaxial_result {
 }
 
 /// Runs one test per confining stress (`n` >= 3 of them, distinct, `confining` [Pa]); `peaks_out` receives the `n`
-/// peak axial stresses sigma_1 [Pa].
+/// peak axial stresses sigma_1 [Pa]. `calibrate measure triaxial` sets options.density_scaling to 0: scaled
+/// inertia lets the confining walls overshoot for a moment at the peak.
 #[no_mangle]
 pub extern "C" fn rd_test_triaxial(
     specimen: *const rd_specimen,

@@ -33,7 +33,7 @@ use crate::micro::MicroError;
 use crate::space::Vector;
 
 /// The ABI version: raised whenever a change could break a program built against an older header.
-pub const RD_ABI_VERSION: u32 = 1;
+pub const RD_ABI_VERSION: u32 = 2;
 
 /// What a call did. The numbers never change meaning; new kinds of failure get new numbers.
 #[repr(C)]

@@ -3,7 +3,9 @@
 
 use std::time::Instant;
 
-use super::{compress, count_breaks, BreakCounts, CurvePoint, LoadingOptions, Platens, Progress};
+use super::{
+    compress, count_breaks, BreakCounts, CurvePoint, LoadingOptions, Platens, Progress, Quasistatic,
+};
 use crate::error::{Error, Result};
 use crate::genesis::{Specimen, SpecimenShape};
 use crate::space::Space;
@@ -15,6 +17,7 @@ pub struct BrazilianResult {
     /// Platen force against the diametral strain (platen closure over the diameter).
     pub curve: Vec<CurvePoint>,
     pub breaks: BreakCounts,
+    pub quasistatic: Quasistatic,
     pub balls: usize,
     pub contacts: usize,
     pub bonds: usize,
@@ -46,7 +49,7 @@ pub fn brazilian<S: Space>(
     let platens = Platens::add(&mut world, friction)?;
     let (bonds, breaks_before) = (world.bond_count(), world.breaks().len());
     let scale = 0.5 * std::f64::consts::PI * diameter * thickness;
-    let curve = compress(
+    let (curve, quasistatic) = compress(
         &mut world,
         &platens,
         options,
@@ -69,6 +72,7 @@ pub fn brazilian<S: Space>(
         peak_force,
         curve,
         breaks,
+        quasistatic,
         balls: world.balls().len(),
         contacts: world.contact_count(),
         bonds,

@@ -33,6 +33,10 @@ pub struct LoadingOptions {
     pub stop_fraction: f64,
     /// Steps between two points of the recorded curve.
     pub record_every: u64,
+    /// Density scaling (physics.md): the balls whose own critical timestep is below this quantile of all
+    /// the balls' at the start of loading are given the inertia that brings them to it (`DENSITY_SCALING`
+    /// by default). `None` loads the balls with their true inertia.
+    pub density_scaling: Option<f64>,
 }
 
 impl Default for LoadingOptions {
@@ -42,15 +46,43 @@ impl Default for LoadingOptions {
             max_strain: 0.05,
             stop_fraction: 0.7,
             record_every: 50,
+            density_scaling: DENSITY_SCALING,
         }
     }
 }
 
+/// The lab tests' density scaling: the lightest tenth of the balls (by their own critical timestep) no longer
+/// set the timestep. On the 3D UCS of table2.toml (4,839 balls) it took 1.86 times fewer steps than the true
+/// inertia, E and UCS within 0.02% and 0.2% of it, with 35% more inertial mass; at the median, 1.54 times.
+pub const DENSITY_SCALING: Option<f64> = Some(0.9);
+
+pub(crate) fn check_density_scaling(field: &str, quantile: Option<f64>) -> Result<()> {
+    match quantile {
+        Some(q) if !(0.0..=1.0).contains(&q) => Err(Error::invalid(
+            field,
+            format!("{q} is not a quantile (in [0, 1])"),
+        )),
+        _ => Ok(()),
+    }
+}
+
 impl LoadingOptions {
+    /// The triaxial test's loading: the default, with the true inertia. Its confining walls' servo does not
+    /// keep up with scaled inertia at failure: on 2D 20 x 40 mm packings at 2 MPa a wall read 5-16% above the
+    /// confining stress at the peak on three packings of five, against at most 4% with the true inertia (the
+    /// peaks themselves agreed within 0.2%).
+    pub fn triaxial() -> Self {
+        LoadingOptions {
+            density_scaling: None,
+            ..LoadingOptions::default()
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
         positive("loading.strain_rate", self.strain_rate)?;
         positive("loading.max_strain", self.max_strain)?;
         positive("loading.record_every", self.record_every as f64)?;
+        check_density_scaling("loading.density_scaling", self.density_scaling)?;
         if !(0.0..1.0).contains(&self.stop_fraction) {
             return Err(Error::invalid(
                 "loading.stop_fraction",
@@ -80,6 +112,16 @@ pub struct CurvePoint {
     pub axial_strain: f64,
     pub force: f64,
     pub lateral_strain: f64,
+}
+
+/// How quasi-static a compression stayed (physics.md: density scaling is reported, with the kinetic energy).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Quasistatic {
+    /// Density scaling's inertial over the true mass of all balls at the end (1 without scaling).
+    pub mass_scale: f64,
+    /// The largest kinetic energy of the balls over the work the platens had done, at the recorded points
+    /// on the way to the peak once the platens were at full speed.
+    pub kinetic_over_work: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -281,8 +323,9 @@ pub(crate) fn compress<S: Space>(
     stress_of: f64,
     mut between: impl FnMut(&mut World<S>, f64) -> Result<bool>,
     progress: &mut dyn FnMut(Progress),
-) -> Result<Vec<CurvePoint>> {
+) -> Result<(Vec<CurvePoint>, Quasistatic)> {
     options.validate()?;
+    world.scale_density_to_quantile(options.density_scaling)?;
     let gauge = LateralGauge::new(world);
     let ramp = RAMP_CROSSINGS * wave_crossing_time(world, platens.height);
     let (start, t0, breaks0) = (world.steps(), world.time(), world.breaks().len());
@@ -292,6 +335,7 @@ pub(crate) fn compress<S: Space>(
         ..CurvePoint::default()
     }];
     let mut peak = CurvePoint::default();
+    let (mut work, mut kinetic_over_work) = (0.0, 0.0_f64);
     loop {
         let elapsed = world.time() - t0;
         platens.drive(
@@ -315,6 +359,9 @@ pub(crate) fn compress<S: Space>(
         if force > peak.force {
             peak = point;
         }
+        if let Some(last) = curve.last() {
+            work += 0.5 * (last.force + force) * (strain - last.axial_strain) * platens.height;
+        }
         curve.push(point);
         let enough = between(world, strain)?;
         progress(Progress {
@@ -328,11 +375,19 @@ pub(crate) fn compress<S: Space>(
         // While the platens speed up the specimen is still seating, and a bond it breaks is one left near its
         // strength by the release: not failure.
         let loading = elapsed >= ramp;
+        // Up to the peak: the kinetic energy a failing specimen releases is the failure's, not the loading's.
+        if loading && work > 0.0 && force >= peak.force {
+            kinetic_over_work = kinetic_over_work.max(world.kinetic_energy() / work);
+        }
         let broken = world.breaks().len() > breaks0;
         let fallen = force < options.stop_fraction * peak.force;
         let yielded = strain > 2.0 * peak.axial_strain;
         if enough || (loading && broken && (fallen || yielded)) || strain > options.max_strain {
-            return Ok(curve);
+            let quasistatic = Quasistatic {
+                mass_scale: world.density_scaling().0,
+                kinetic_over_work,
+            };
+            return Ok((curve, quasistatic));
         }
     }
 }

@@ -36,6 +36,8 @@ pub struct ShearOptions {
     /// Each run shears at least this many times `mu^J sigma_n / k_s^J` (see [`SLIP_MULTIPLE`], the default;
     /// 0 stops at `shear_displacement`).
     pub slip_multiple: f64,
+    /// Density scaling, as [`super::LoadingOptions::density_scaling`].
+    pub density_scaling: Option<f64>,
 }
 
 impl Default for ShearOptions {
@@ -48,6 +50,7 @@ impl Default for ShearOptions {
             rule: JointRule::Jsc,
             joint_offset: 0.0,
             slip_multiple: SLIP_MULTIPLE,
+            density_scaling: super::DENSITY_SCALING,
         }
     }
 }
@@ -68,7 +71,7 @@ impl ShearOptions {
         positive("record_every", self.record_every as f64)?;
         crate::error::finite("joint_offset", self.joint_offset)?;
         non_negative("slip_multiple", self.slip_multiple)?;
-        Ok(())
+        super::check_density_scaling("density_scaling", self.density_scaling)
     }
 }
 
@@ -323,6 +326,7 @@ fn shear_run<S: Space>(
     let shear_box = ShearBox::add(&mut world, mid, mean_diameter, friction)?;
     let (start, breaks_before) = (world.steps(), world.breaks().len());
     let speed = 20.0 * options.shear_velocity;
+    world.scale_density_to_quantile(options.density_scaling)?;
     consolidate(&mut world, shear_box.lid, normal_stress, area, speed)?;
 
     let (t0, lid0) = (world.time(), world.walls()[shear_box.lid].point.get(axis));

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use super::{
     check_fit_stresses, compress, count_breaks, cross_section, frictionless, lateral_normals,
-    touching_wall, BreakCounts, CurvePoint, LoadingOptions, Platens, Progress,
+    touching_wall, BreakCounts, CurvePoint, LoadingOptions, Platens, Progress, Quasistatic,
 };
 use crate::error::{non_negative, Error, Result};
 use crate::fit::mohr_coulomb_from_peaks;
@@ -27,6 +27,7 @@ pub struct TriaxialRun {
     /// How well the servo held the confinement, from the start of axial loading to the peak.
     pub lateral_stress: LateralStress,
     pub breaks: BreakCounts,
+    pub quasistatic: Quasistatic,
     pub steps: u64,
 }
 
@@ -160,7 +161,7 @@ pub fn triaxial_run<S: Space>(
         }
         Ok(false)
     };
-    let curve = compress(
+    let (curve, quasistatic) = compress(
         &mut world,
         &platens,
         options,
@@ -180,6 +181,7 @@ pub fn triaxial_run<S: Space>(
         curve,
         lateral_stress,
         breaks: count_breaks(&world, breaks_before),
+        quasistatic,
         steps: world.steps() - start,
     })
 }

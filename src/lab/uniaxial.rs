@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use super::{
     at_fraction_of_peak, compress, count_breaks, cross_section, BreakCounts, CurvePoint,
-    LoadingOptions, Platens, Progress,
+    LoadingOptions, Platens, Progress, Quasistatic,
 };
 use crate::error::{Error, Result};
 use crate::genesis::Specimen;
@@ -22,6 +22,7 @@ pub struct UniaxialResult {
     pub curve: Vec<CurvePoint>,
     pub area: f64,
     pub breaks: BreakCounts,
+    pub quasistatic: Quasistatic,
     pub balls: usize,
     pub contacts: usize,
     pub bonds: usize,
@@ -40,7 +41,7 @@ pub fn uniaxial<S: Space>(
     let area = cross_section(specimen.shape, S::DIM);
     let platens = Platens::add(&mut world, 0.0)?;
     let (bonds, breaks_before) = (world.bond_count(), world.breaks().len());
-    let curve = compress(
+    let (curve, quasistatic) = compress(
         &mut world,
         &platens,
         options,
@@ -64,6 +65,7 @@ pub fn uniaxial<S: Space>(
         curve,
         area,
         breaks: count_breaks(&world, breaks_before),
+        quasistatic,
         balls: world.balls().len(),
         contacts: world.contact_count(),
         bonds,

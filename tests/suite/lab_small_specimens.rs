@@ -304,6 +304,43 @@ fn halving_the_strain_rate_changes_ucs_by_less_than_two_percent() {
     assert!(b.steps > a.steps);
 }
 
+/// The lab's density scaling against the true inertia, on the same specimen: the same E (within 1%) and UCS
+/// (within 2%, the quasi-static bound above) in fewer steps, with the kinetic energy a small share of the
+/// platens' work on the way to the peak.
+#[test]
+fn density_scaling_keeps_e_and_ucs_in_fewer_steps() {
+    let s = specimen(&table2(), 0.04);
+    let scaled = LoadingOptions::default();
+    assert!(scaled.density_scaling.is_some(), "the lab's default");
+    let true_inertia = LoadingOptions {
+        density_scaling: None,
+        ..scaled
+    };
+    let a = uniaxial(&s, &scaled, &mut |_| {}).unwrap();
+    let b = uniaxial(&s, &true_inertia, &mut |_| {}).unwrap();
+    println!(
+        "scaled: E {:.5e} Pa, UCS {:.5e} Pa, {} steps, inertial mass x{:.3}, kinetic/work {:.3e}; true inertia: \
+         E {:.5e} Pa, UCS {:.5e} Pa, {} steps, kinetic/work {:.3e}",
+        a.young_modulus,
+        a.ucs,
+        a.steps,
+        a.quasistatic.mass_scale,
+        a.quasistatic.kinetic_over_work,
+        b.young_modulus,
+        b.ucs,
+        b.steps,
+        b.quasistatic.kinetic_over_work
+    );
+    assert!((a.young_modulus / b.young_modulus - 1.0).abs() < 0.01);
+    assert!((a.ucs / b.ucs - 1.0).abs() < 0.02);
+    assert!(1.2 * (a.steps as f64) < b.steps as f64);
+    assert!(a.quasistatic.mass_scale > 1.0);
+    assert_eq!(b.quasistatic.mass_scale, 1.0);
+    for r in [&a, &b] {
+        assert!(r.quasistatic.kinetic_over_work < 0.05);
+    }
+}
+
 /// Biaxial runs at three confining stresses: the lateral walls hold each confining stress up to the peak (within
 /// 0.5% on average; within 5% at the peak itself, where the bonds breaking around it kick the walls for a
 /// moment), the peaks rise, and friction angle, cohesion and R^2 are the Mohr-Coulomb line through the peaks.
@@ -311,7 +348,7 @@ fn halving_the_strain_rate_changes_ucs_by_less_than_two_percent() {
 fn biaxial_walls_hold_the_confinement_and_the_fit_is_the_mohr_coulomb_line() {
     let s = specimen(&table2(), 0.04);
     let confining = [0.5e6, 1e6, 2e6];
-    let r = triaxial(&s, &confining, &LoadingOptions::default(), &mut |_| {}).unwrap();
+    let r = triaxial(&s, &confining, &LoadingOptions::triaxial(), &mut |_| {}).unwrap();
     for run in &r.runs {
         let l = &run.lateral_stress;
         println!(

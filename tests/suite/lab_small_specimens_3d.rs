@@ -162,7 +162,7 @@ fn prism_triaxial_holds_its_confinement_and_fits_mohr_coulomb() {
     // Twice the default rate: this test is about the walls and the fit, not the rate of loading.
     let loading = LoadingOptions {
         strain_rate: 0.4,
-        ..LoadingOptions::default()
+        ..LoadingOptions::triaxial()
     };
     let r = triaxial(&s, &confining, &loading, &mut |_| {}).unwrap();
     for run in &r.runs {

@@ -12,6 +12,7 @@ mod cantilever_tip_deflection;
 mod checkpoint_restart;
 mod common;
 mod dashpots_stable_at_auto_dt;
+mod density_scaling;
 mod fast_first_step_is_caught;
 mod fuzz_inputs;
 mod header_is_current;

@@ -457,7 +457,16 @@ impl<'a> Runner<'a> {
                 RunOut::Brazilian(brazilian(&specimen, &loading, &mut |_| {}).map_err(err)?)
             }
             Run::Triaxial(s3) => RunOut::Triaxial(
-                triaxial_run(&specimen, s3, &loading, &mut |_| {}).map_err(err)?,
+                triaxial_run(
+                    &specimen,
+                    s3,
+                    &LoadingOptions {
+                        density_scaling: LoadingOptions::triaxial().density_scaling,
+                        ..loading
+                    },
+                    &mut |_| {},
+                )
+                .map_err(err)?,
                 rockdem::lab::cross_section(plan.shape, S::DIM),
             ),
             Run::Closure => {
