@@ -105,11 +105,16 @@ fn damping_ratio(restitution: f64) -> f64 {
     -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
 }
 
+/// Our critical-timestep estimate (`sqrt(m / K)` over every bond and listed pair, half the exact single-spring
+/// limit, shrunk further for the dashpots) puts some balls under the peers' 2e-6 s (S2's most-bonded; S1's
+/// since the estimate accounts for the dashpots: 1.8e-6 s), which a fixed step may not exceed. Both scenes run
+/// at the automatic step instead, at most the peers'. A step does the same work whatever its length, so the
+/// throughput compares; the report gives the step taken.
 fn peer_settings(linear: LinearParams, gravity: f64, local_damping: f64) -> Settings<D3> {
     Settings::<D3> {
         gravity: v3(0.0, 0.0, gravity),
         local_damping,
-        fixed_dt: Some(PEER_DT),
+        max_dt: PEER_DT,
         skin: Some(PEER_SKIN),
         linear,
         ..Default::default()
@@ -149,7 +154,7 @@ pub fn s1_scene(path: &Path) -> rockdem::Result<Scene> {
             ("contact_friction", PEER_FRICTION),
             ("normal_damping_ratio", linear.normal_damping),
             ("shear_damping_ratio", linear.shear_damping),
-            ("timestep_s", PEER_DT),
+            ("peer_timestep_s", PEER_DT),
             ("skin_m", PEER_SKIN),
             ("gravity_z_m_s2", GRAVITY),
         ],
@@ -169,15 +174,7 @@ pub fn s2_scene(path: &Path, seed: u64) -> rockdem::Result<Scene> {
         })?;
     let modulus = modulus_for(PEER_KN, &spheres);
     let linear = LinearParams::new(modulus, PEER_KAPPA, PEER_FRICTION);
-    // Our critical-timestep estimate (`sqrt(m / K)` over every bond and listed pair, half the exact single-spring
-    // limit) puts the most-bonded balls just under the peers' 2e-6 s, which a fixed step may not exceed: S2
-    // runs at the automatic step instead. A step does the same work whatever its length, so the throughput
-    // compares; the report gives the step taken.
-    let settings = Settings {
-        fixed_dt: None,
-        ..peer_settings(linear, 0.0, S2_LOCAL_DAMPING)
-    };
-    let mut world = World::new(settings)?;
+    let mut world = World::new(peer_settings(linear, 0.0, S2_LOCAL_DAMPING))?;
     let speed = 0.5 * S2_STRAIN_RATE * length;
     let mut ids = Vec::with_capacity(spheres.len());
     for s in &spheres {
