@@ -914,7 +914,8 @@ typedef struct {
    */
   double slip_multiple;
   /**
-   * Density scaling, as rd_loading_options.density_scaling (0.9 by default, 0 for the true inertia).
+   * Density scaling, as rd_loading_options.density_scaling (0 by default: the true inertia; scaled, the
+   * box drags its upper half harder and the walls read above mu sigma).
    */
   double density_scaling;
 } rd_shear_options;
@@ -1501,8 +1502,8 @@ rd_status rd_test_closure(const rd_specimen *specimen,
 
 /**
  * Fills `out` with the kernel's direct-shear defaults (one run at 1 MPa, to 3 mm at 0.1 m/s, a point every
- * 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks, density scaling to the 0.9
- * quantile) and its struct_size.
+ * 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks, the true inertia) and its
+ * struct_size.
  */
 rd_status rd_shear_options_default(rd_shear_options *out);
 

@@ -692,6 +692,10 @@ impl<S: Space> World<S> {
     pub fn scale_density_to_quantile(&mut self, quantile: Option<f64>) -> Result<()> {
         let target = match quantile {
             Some(q) if (0.0..=1.0).contains(&q) => {
+                // A scene changed since its last step (a joint cut, walls added) has no stiffness sums yet.
+                if self.stale || self.stiffness.is_none() {
+                    self.in_pool(|w| w.refresh())?;
+                }
                 let mut dts: Vec<f64> = self
                     .ball_critical_timesteps()
                     .into_iter()

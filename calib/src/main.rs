@@ -97,7 +97,7 @@ struct MeasureArgs {
     shear_velocity: Option<String>,
     /// Density scaling for the quasi-static loading: "off" (every ball with its true inertia) or the
     /// quantile of the balls' own critical timesteps below which a ball is made heavier, e.g. 0.5 [default:
-    /// the kernel's, 0.9; off for triaxial, whose servo walls do not keep up with scaled inertia at failure].
+    /// the kernel's, 0.9; off for triaxial and shear, where scaled inertia moves the walls' readings].
     #[arg(long)]
     density_scaling: Option<String>,
     /// Save VTK frames of the running test here (`.vtu`, with a `.pvd` series per test for ParaView).
@@ -239,22 +239,24 @@ fn request(args: &MeasureArgs) -> Result<Request, Failure> {
         Some(text) => measure::parse_strain_rate(text)?,
         None => defaults.strain_rate,
     };
-    let density_scaling = match args.density_scaling.as_deref() {
-        Some(text) => measure::parse_density_scaling(text)?,
-        None => defaults.density_scaling,
-    };
+    let density_scaling = args
+        .density_scaling
+        .as_deref()
+        .map(measure::parse_density_scaling)
+        .transpose()?;
     let loading = LoadingOptions {
         strain_rate,
-        density_scaling,
+        density_scaling: density_scaling.unwrap_or(defaults.density_scaling),
         ..defaults
     };
     let mut closure = ClosureOptions {
         loading,
         ..ClosureOptions::default()
     };
+    let shear_defaults = ShearOptions::default();
     let mut shear = ShearOptions {
-        density_scaling,
-        ..ShearOptions::default()
+        density_scaling: density_scaling.unwrap_or(shear_defaults.density_scaling),
+        ..shear_defaults
     };
     match (&args.normal_stress, args.test) {
         (Some(text), Test::Shear) => shear.normal_stresses = joints::parse_normal_stresses(text)?,

@@ -326,7 +326,10 @@ fn run<S: Space>(
         dim: S::DIM,
         result,
         strain_rate_per_s: (req.test != Test::Shear).then_some(req.loading.strain_rate),
-        density_scaling_quantile: req.loading.density_scaling,
+        density_scaling_quantile: match req.test {
+            Test::Shear => req.shear.density_scaling,
+            _ => req.loading.density_scaling,
+        },
         balls: specimen.world.balls().len(),
         contacts: specimen.world.contact_count(),
         bonds: specimen.world.bond_count(),

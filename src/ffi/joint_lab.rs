@@ -369,7 +369,8 @@ pub struct rd_shear_options {
     /// shears at least, so that its residual lies past the elastic rise: 4 by default, 0 to stop at
     /// shear_displacement.
     pub slip_multiple: f64,
-    /// Density scaling, as rd_loading_options.density_scaling (0.9 by default, 0 for the true inertia).
+    /// Density scaling, as rd_loading_options.density_scaling (0 by default: the true inertia; scaled, the
+    /// box drags its upper half harder and the walls read above mu sigma).
     pub density_scaling: f64,
 }
 
@@ -400,8 +401,8 @@ fn shear_defaults() -> rd_shear_options {
 }
 
 /// Fills `out` with the kernel's direct-shear defaults (one run at 1 MPa, to 3 mm at 0.1 m/s, a point every
-/// 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks, density scaling to the 0.9
-/// quantile) and its struct_size.
+/// 100 steps, RD_JOINT_JSC, the joint at mid-height, no run records, no callbacks, the true inertia) and its
+/// struct_size.
 #[no_mangle]
 pub extern "C" fn rd_shear_options_default(out: *mut rd_shear_options) -> rd_status {
     guard(|| write(out, "out", shear_defaults()))

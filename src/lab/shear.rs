@@ -36,7 +36,10 @@ pub struct ShearOptions {
     /// Each run shears at least this many times `mu^J sigma_n / k_s^J` (see [`SLIP_MULTIPLE`], the default;
     /// 0 stops at `shear_displacement`).
     pub slip_multiple: f64,
-    /// Density scaling, as [`super::LoadingOptions::density_scaling`].
+    /// Density scaling, as [`super::LoadingOptions::density_scaling`]; `None` by default: the shear box drags
+    /// its scaled upper half harder, and on 2D 40 x 20 mm boxes (seeds 1-6, joint off centre) the walls read
+    /// 0.586 MPa past D_min at mu sigma = 0.5 MPa where the true inertia reads 0.541 (the joint's own 0.498
+    /// against 0.482).
     pub density_scaling: Option<f64>,
 }
 
@@ -50,7 +53,7 @@ impl Default for ShearOptions {
             rule: JointRule::Jsc,
             joint_offset: 0.0,
             slip_multiple: SLIP_MULTIPLE,
-            density_scaling: super::DENSITY_SCALING,
+            density_scaling: None,
         }
     }
 }

@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use rockdem::genesis::{generate, GenesisOptions, Material, Specimen, SpecimenShape};
-use rockdem::lab::{closure, ClosureOptions, ClosureResult};
+use rockdem::lab::{closure, ClosureOptions, ClosureResult, LoadingOptions};
 use rockdem::micro::MicroParams;
 use rockdem::{JointParams, D2};
 
@@ -78,4 +78,33 @@ fn sjcm_closes_linearly_msjcm_exponentially_with_b_from_the_joint() {
             b / 1e3
         );
     }
+}
+
+/// The closure test loads with the lab's density scaling: fewer steps than with the true inertia and the same B
+/// on the same packing. (Cutting the joint leaves the specimen without stiffness sums until its next step, and
+/// density scaling, which picks its target from them, used to stay off there.)
+#[test]
+fn closure_loads_with_density_scaling_to_the_same_b() {
+    let s = table2_specimen(1);
+    let joint = JointParams::new(4.0e9, 31e3, 1.0e9, 0.5);
+    let scaled = closure(&s, &joint, &ClosureOptions::default(), &mut |_| {}).expect("closure");
+    let defaults = ClosureOptions::default();
+    let unscaled = ClosureOptions {
+        loading: LoadingOptions {
+            density_scaling: None,
+            ..defaults.loading
+        },
+        ..defaults
+    };
+    let true_inertia = closure(&s, &joint, &unscaled, &mut |_| {}).expect("closure");
+    let (a, b) = (scaled.contact_fit.b, true_inertia.contact_fit.b);
+    eprintln!(
+        "scaled: B {:.3} /mm in {} steps; true inertia: B {:.3} /mm in {} steps",
+        a / 1e3,
+        scaled.steps,
+        b / 1e3,
+        true_inertia.steps
+    );
+    assert!(1.2 * (scaled.steps as f64) < true_inertia.steps as f64);
+    assert!((a / b - 1.0).abs() < 0.02);
 }
