@@ -53,8 +53,9 @@ impl Default for LoadingOptions {
 
 /// The lab tests' density scaling (UCS, Brazilian, closure; the triaxial and shear tests keep the true inertia,
 /// see [`LoadingOptions::triaxial`] and [`ShearOptions::density_scaling`]): the lightest tenth of the balls (by
-/// their own critical timestep) no longer set the timestep. On the 3D UCS of table2.toml (4,839 balls) it took 1.86 times fewer steps than the true
-/// inertia, E and UCS within 0.02% and 0.2% of it, with 35% more inertial mass; at the median, 1.54 times.
+/// their own critical timestep) no longer set the timestep. On the 3D UCS of table2.toml (4,839 balls) it took
+/// 1.83 times fewer steps than the true inertia, E and UCS within 0.01% and 0.4% of it, with 31% more
+/// inertial mass.
 pub const DENSITY_SCALING: Option<f64> = Some(0.9);
 
 pub(crate) fn check_density_scaling(field: &str, quantile: Option<f64>) -> Result<()> {
