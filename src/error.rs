@@ -70,6 +70,18 @@ pub fn positive(field: &str, x: f64) -> Result<f64> {
     }
 }
 
+/// A quantile: a number in [0, 1].
+pub fn quantile(field: &str, q: f64) -> Result<f64> {
+    if (0.0..=1.0).contains(&q) {
+        Ok(q)
+    } else {
+        Err(Error::invalid(
+            field,
+            format!("{q} is not a quantile (in [0, 1])"),
+        ))
+    }
+}
+
 pub fn non_negative(field: &str, x: f64) -> Result<f64> {
     if finite(field, x)? >= 0.0 {
         Ok(x)

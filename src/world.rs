@@ -691,7 +691,8 @@ impl<S: Space> World<S> {
     /// holds any ball yet: nothing to scale, and it stays off.
     pub fn scale_density_to_quantile(&mut self, quantile: Option<f64>) -> Result<()> {
         let target = match quantile {
-            Some(q) if (0.0..=1.0).contains(&q) => {
+            Some(q) => {
+                let q = crate::error::quantile("density_scaling", q)?;
                 // A scene changed since its last step (a joint cut, walls added) has no stiffness sums yet.
                 if self.stale || self.stiffness.is_none() {
                     self.in_pool(|w| w.refresh())?;
@@ -704,12 +705,6 @@ impl<S: Space> World<S> {
                 dts.sort_by(f64::total_cmp);
                 let k = ((dts.len().max(1) - 1) as f64 * q).round() as usize;
                 dts.get(k).copied()
-            }
-            Some(q) => {
-                return Err(Error::invalid(
-                    "density_scaling",
-                    format!("quantile {q} is not in [0, 1]"),
-                ))
             }
             None => None,
         };
@@ -954,19 +949,12 @@ impl<S: Space> World<S> {
         self.balls.kinetic_energy(&self.inertia_scale)
     }
 
-    /// Density scaling's effect: the scaled over the true mass of all balls, and the largest factor on one.
-    pub fn density_scaling(&self) -> (f64, f64) {
+    /// Density scaling's effect: the scaled over the true mass of all balls (1 without it).
+    pub fn inertial_mass_ratio(&self) -> f64 {
         let m = &self.balls.mass;
-        let scaled: f64 = (0..m.len()).map(|i| m[i] * self.scale_of(i)).sum();
-        let largest = self.inertia_scale.iter().copied().fold(1.0, f64::max);
-        (
-            scaled / m.iter().sum::<f64>().max(f64::MIN_POSITIVE),
-            largest,
-        )
-    }
-
-    fn scale_of(&self, i: usize) -> f64 {
-        self.inertia_scale.get(i).copied().unwrap_or(1.0)
+        let scale = |i: usize| self.inertia_scale.get(i).copied().unwrap_or(1.0);
+        let scaled: f64 = (0..m.len()).map(|i| m[i] * scale(i)).sum();
+        scaled / m.iter().sum::<f64>().max(f64::MIN_POSITIVE)
     }
 
     /// Touching contacts of each ball (ball-ball, intact bonds, loaded smooth joints, walls), by ball index.

@@ -122,12 +122,14 @@ pub fn parse_density_scaling(text: &str) -> Result<Option<f64>, Failure> {
     if text == "off" {
         return Ok(None);
     }
-    match text.parse::<f64>() {
-        Ok(q) if (0.0..=1.0).contains(&q) => Ok(Some(q)),
-        _ => Err(Failure::Input(format!(
+    let q = text.parse::<f64>().map_err(|_| {
+        Failure::Input(format!(
             "--density-scaling: {text:?} is neither off nor a quantile in [0, 1]"
-        ))),
-    }
+        ))
+    })?;
+    rockdem::error::quantile("density-scaling", q)
+        .map(Some)
+        .map_err(input)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]

@@ -59,13 +59,7 @@ impl Default for LoadingOptions {
 pub const DENSITY_SCALING: Option<f64> = Some(0.9);
 
 pub(crate) fn check_density_scaling(field: &str, quantile: Option<f64>) -> Result<()> {
-    match quantile {
-        Some(q) if !(0.0..=1.0).contains(&q) => Err(Error::invalid(
-            field,
-            format!("{q} is not a quantile (in [0, 1])"),
-        )),
-        _ => Ok(()),
-    }
+    quantile.map_or(Ok(()), |q| crate::error::quantile(field, q).map(|_| ()))
 }
 
 impl LoadingOptions {
@@ -386,7 +380,7 @@ pub(crate) fn compress<S: Space>(
         let yielded = strain > 2.0 * peak.axial_strain;
         if enough || (loading && broken && (fallen || yielded)) || strain > options.max_strain {
             let quasistatic = Quasistatic {
-                mass_scale: world.density_scaling().0,
+                mass_scale: world.inertial_mass_ratio(),
                 kinetic_over_work,
             };
             return Ok((curve, quasistatic));

@@ -613,6 +613,22 @@ fn bad_loading_options_are_refused_naming_the_field() {
             },
             "loading.stop_fraction",
         ),
+        (
+            "density scaling beyond the last quantile",
+            LoadingOptions {
+                density_scaling: Some(1.5),
+                ..good
+            },
+            "loading.density_scaling",
+        ),
+        (
+            "NaN density scaling",
+            LoadingOptions {
+                density_scaling: Some(f64::NAN),
+                ..good
+            },
+            "loading.density_scaling",
+        ),
     ] {
         assert_field(what, options.validate(), field);
     }

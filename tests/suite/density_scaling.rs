@@ -90,7 +90,7 @@ fn bounce<S: Space>(target: Option<f64>, dt_own: f64, auto: bool) -> Bounce {
         mean_overlap,
         timestep: w.timestep(),
         critical: w.critical_timestep().0,
-        mass_ratio: w.density_scaling().0,
+        mass_ratio: w.inertial_mass_ratio(),
     }
 }
 
