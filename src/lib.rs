@@ -11,8 +11,9 @@
 /// during a run take up the joint's slip and are capped in stress; shear runs go past the elastic rise. 3:
 /// genesis installs its isotropic stress again after each round of floater growth, so every specimen
 /// changes; a ball meets a bounded wall's edge (shear boxes); the closure's contact closure is force-weighted.
-/// 4: the lab tests load with density scaling (`lab::DENSITY_SCALING`).
-pub const RESULTS_REVISION: u32 = 4;
+/// 4: the lab tests load with density scaling (`lab::DENSITY_SCALING`). 5: linear contacts keep only their shear
+/// force (the first touch's share of a step and the turn of the contact plane follow from the motion).
+pub const RESULTS_REVISION: u32 = 5;
 
 pub mod ball;
 pub mod checkpoint;

@@ -279,11 +279,26 @@ pub fn unit<V: Vector>(k: usize) -> V {
 /// contact plane"; the projection keeps it in the plane, the rescale keeps rounding from shrinking it).
 #[inline(always)]
 pub fn carry_shear<S: Space>(fs: S::V, n_old: S::V, n: S::V, spin_dt: S::A) -> S::V {
+    into_plane::<S>(fs, fs + S::spin_cross(S::cross(n_old, n), fs), n, spin_dt)
+}
+
+/// [`carry_shear`] without the old normal: the vector is projected into the new plane and its length
+/// restored (LAMMPS's granular history). That turns it with the plane to first order in the plane's turn in
+/// one step, which is what the rotation by `n_old x n` does too; in 2D the two agree exactly.
+#[inline(always)]
+pub fn project_shear<S: Space>(fs: S::V, n: S::V, spin_dt: S::A) -> S::V {
+    into_plane::<S>(fs, fs, n, spin_dt)
+}
+
+/// `turned` (the stored `fs` after any turn of the plane) twisted by the spin about `n`, projected into the
+/// plane normal to `n`, with the length of `fs`.
+#[inline(always)]
+fn into_plane<S: Space>(fs: S::V, turned: S::V, n: S::V, spin_dt: S::A) -> S::V {
     let len2 = fs.norm2();
     if len2 == 0.0 {
         return fs;
     }
-    let mut f = fs + S::spin_cross(S::cross(n_old, n), fs);
+    let mut f = turned;
     f += S::spin_cross(S::twist(spin_dt, n), f);
     f -= n * f.dot(n);
     let new_len2 = f.norm2();
@@ -324,5 +339,34 @@ mod tests {
         assert!((f.norm() - 2.0).abs() < 1e-12);
         assert!(f.dot(n).abs() < 1e-12);
         assert!(f.0[1] > 0.0);
+    }
+
+    /// The projection that linear contacts use turns a shear force with its plane as the rotation does: the
+    /// same direction in 2D, and in 3D the same to second order in the turn (here 1e-3 rad of a plane turning
+    /// about an axis oblique to the force: they differ by 4.3e-7 of the force).
+    #[test]
+    fn projected_shear_turns_with_its_plane_as_the_rotation_does() {
+        let a: f64 = 1e-3;
+        let (n_old, n) = (Vec2([1.0, 0.0]), Vec2([a.cos(), a.sin()]));
+        let f = Vec2([0.0, 2.0]);
+        let (rotated, projected) = (
+            carry_shear::<D2>(f, n_old, n, 0.0),
+            project_shear::<D2>(f, n, 0.0),
+        );
+        assert!((rotated - projected).norm() < 1e-15 * 2.0);
+        let n_old = Vec3([0.0, 0.0, 1.0]);
+        // The plane turns by `a` about an axis at 60 degrees to the force (along x).
+        let axis = Vec3([0.5, 0.75f64.sqrt(), 0.0]);
+        let n = n_old * a.cos() + D3::cross(axis, n_old) * a.sin();
+        let f = Vec3([3.0, 0.0, 0.0]);
+        let (rotated, projected) = (
+            carry_shear::<D3>(f, n_old, n, Vec3::zero()),
+            project_shear::<D3>(f, n, Vec3::zero()),
+        );
+        assert!((projected.norm() - 3.0).abs() < 1e-12 && projected.dot(n).abs() < 1e-12);
+        let gap = (rotated - projected).norm() / 3.0;
+        assert!(gap < a * a, "the two differ by {gap:e} of the force for a turn of {a}");
+        // Without the turn the force would leave its plane by `a` of itself: the carry is not a no-op.
+        assert!((f - projected).norm() / 3.0 > 0.1 * a);
     }
 }

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::checkpoint::{persist, Persist, Reader};
-use crate::contact::linear::{Kinematics, LinearLaw, LinearParams};
+use crate::contact::linear::{Kinematics, LinearLaw, LinearParams, WallState};
 use crate::contact::{BallView, ContactOut, Stiffness, WallContacts, GRAIN};
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::space::{Space, Vector};
@@ -220,14 +220,14 @@ pub(crate) fn wall_pass<S: Space>(
             let point = x + normal * (r + 0.5 * gap.min(r));
             let surface = view.velocity[b] + S::spin_cross(view.spin[b], point - x);
             let law = w.contact.law::<S>(r, r, view.mass[b]);
-            let kin = Kinematics {
+            let kin = Kinematics::<S> {
                 normal,
                 gap,
                 relative_velocity: w.velocity - surface,
                 mean_spin: S::A::zero(),
             };
-            let (s, force) = law.update(&cur[k], &kin, dt);
-            *state = s;
+            let (shear_force, force) = law.update(cur[k].shear_force, &kin, dt);
+            *state = WallState { shear_force, gap };
             *out = ContactOut::at(force, point, S::A::zero(), x, x);
             (-gap > r).then_some((k, -gap))
         })

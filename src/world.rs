@@ -652,7 +652,7 @@ impl<S: Space> World<S> {
         self.linear.relax();
         self.joints.contacts.relax();
         for s in self.wall_contacts.state.cur.iter_mut() {
-            *s = crate::contact::ContactState::relaxed(*s);
+            *s = s.relaxed();
         }
         self.stale = true;
     }
@@ -730,11 +730,11 @@ impl<S: Space> World<S> {
         &self.breaks
     }
 
-    /// Ball-ball linear contacts that are touching.
+    /// Ball-ball linear contacts that are touching: those that carry a force.
     pub fn contacts(&self) -> impl Iterator<Item = ContactReport<S>> + '_ {
         let l = &self.linear;
         (0..l.len())
-            .filter(|&k| l.state.cur[k].gap < 0.0)
+            .filter(|&k| carries(&l.out.cur[k]))
             .map(|k| self.report(l.pairs[k], &l.out.cur[k]))
     }
 
@@ -759,7 +759,7 @@ impl<S: Space> World<S> {
     }
 
     pub fn contact_count(&self) -> usize {
-        self.linear.state.cur.iter().filter(|s| s.gap < 0.0).count()
+        self.linear.out.cur.iter().filter(|o| carries(o)).count()
     }
 
     /// Intact bonds with their force on the second ball.
@@ -838,7 +838,7 @@ impl<S: Space> World<S> {
             .collect();
         self.linear = self
             .linear
-            .rebuilt(n, rest, |_, _| LinearState::untouched());
+            .rebuilt(n, rest, |_, _| LinearState::default());
         let old = &self.joints.contacts;
         taken.extend((0..old.len()).map(|c| (old.pairs[c], old.state.cur[c])));
         taken.sort_by_key(|t| t.0);
@@ -967,7 +967,7 @@ impl<S: Space> World<S> {
             .collect();
         let l = &self.linear;
         let linear_only = (0..l.len())
-            .filter(|&k| l.state.cur[k].gap < 0.0)
+            .filter(|&k| carries(&l.out.cur[k]))
             .map(|k| l.pairs[k])
             .filter(|p| !bonded.contains(p));
         let j = &self.joints.contacts;
@@ -1001,36 +1001,15 @@ impl<S: Space> World<S> {
             .map(|&i| (b.force[i] + b.external_force[i] + self.settings.gravity * b.mass[i]).norm())
             .sum::<f64>()
             / free.len().max(1) as f64;
-        let touching = |states: &[LinearState<S>], forces: &mut dyn Iterator<Item = S::V>| {
-            let touching: Vec<f64> = states
-                .iter()
-                .zip(forces)
-                .filter(|(s, _)| s.gap < 0.0)
-                .map(|(_, f)| f.norm())
-                .collect();
-            touching
-        };
-        let forces = touching(
-            &self.linear.state.cur,
-            &mut self.linear.out.cur.iter().map(|o| o.force),
-        );
-        let walls = touching(
-            &self.wall_contacts.state.cur,
-            &mut self.wall_contacts.out.cur.iter().map(|o| o.force),
-        );
-        let carrying = self
-            .bonds
-            .contacts
-            .out
-            .cur
-            .iter()
-            .chain(&self.joints.contacts.out.cur)
-            .map(|o| o.force.norm())
-            .filter(|&f| f > 0.0);
-        let (sum, n) = forces
+        // A contact touches while it carries a force.
+        let pairs = [&self.linear.out.cur, &self.bonds.contacts.out.cur, &self.joints.contacts.out.cur];
+        let (sum, n) = pairs
             .into_iter()
-            .chain(walls)
-            .chain(carrying)
+            .flatten()
+            .map(|o| o.force)
+            .chain(self.wall_contacts.out.cur.iter().map(|o| o.force))
+            .map(|f| f.norm())
+            .filter(|&f| f > 0.0)
             .fold((0.0, 0usize), |(s, n), f| (s + f, n + 1));
         if n == 0 || sum == 0.0 {
             return if unbalanced == 0.0 {
@@ -1469,7 +1448,7 @@ impl<S: Space> World<S> {
         let (linear_pairs, joint_pairs) = self.split_by_model(pairs);
         let linear = self
             .linear
-            .rebuilt(n, linear_pairs, |_, _| LinearState::untouched());
+            .rebuilt(n, linear_pairs, |_, _| LinearState::default());
         // A step writes every output before anything reads it, so the joints need only their states.
         let joints = PairContacts::from_sorted(n, joint_pairs);
         let mut wall_pairs = vec![];
@@ -1532,6 +1511,12 @@ impl<S: Space> World<S> {
 struct FixedStiffness {
     sums: Vec<BallStiffness>,
     critical: (f64, usize),
+}
+
+/// Whether a ball-ball contact carries a force in the committed step, which is how a linear contact, which
+/// keeps no gap, tells that its balls touch.
+fn carries<S: Space>(out: &SecondOut<S>) -> bool {
+    out.force.norm2() > 0.0
 }
 
 fn fixed_stiffness<S: Space, L: PairModel<S>, B: PairModel<S>>(

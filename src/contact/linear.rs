@@ -4,7 +4,7 @@
 
 use super::{BallView, ContactOut, ContactState, PairModel, Stiffness};
 use crate::error::{non_negative, positive, Result};
-use crate::space::{carry_shear, Space, Vector};
+use crate::space::{project_shear, Space, Vector};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinearParams {
@@ -65,32 +65,17 @@ impl LinearParams {
     }
 }
 
-/// History a linear contact keeps from step to step.
+/// History a ball-ball linear contact keeps from step to step: its shear force alone. The contact plane it
+/// was in is not kept, as the force is carried into the new plane by projection (see [`LinearLaw::update`]),
+/// and neither is the last gap, as the part of a step spent touching follows from the approach speed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LinearState<S: Space> {
     pub shear_force: S::V,
-    /// Contact normal of the last step, to carry the shear force into the new contact plane.
-    pub normal: S::V,
-    /// Gap of the last step (negative = overlap), to scale the first increment of a new contact.
-    pub gap: f64,
-}
-
-impl<S: Space> LinearState<S> {
-    /// A pair not touching yet: its first increment is scaled by the part of the step spent in contact.
-    pub fn untouched() -> Self {
-        LinearState {
-            gap: f64::INFINITY,
-            ..Default::default()
-        }
-    }
 }
 
 impl<S: Space> ContactState for LinearState<S> {
     fn relaxed(self) -> Self {
-        LinearState {
-            shear_force: S::V::zero(),
-            ..self
-        }
+        LinearState::default()
     }
 }
 
@@ -98,8 +83,35 @@ impl<S: Space> super::Sided for LinearState<S> {
     fn swapped(self) -> Self {
         LinearState {
             shear_force: -self.shear_force,
-            normal: -self.normal,
-            gap: self.gap,
+        }
+    }
+}
+
+/// History of a ball-wall contact: the shear force, and the gap of the last step, which tells a ball that
+/// came round a wall patch's edge from one touching its face (see [`crate::wall`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallState<S: Space> {
+    pub shear_force: S::V,
+    /// Negative while touching.
+    pub gap: f64,
+}
+
+/// Not touching yet.
+impl<S: Space> Default for WallState<S> {
+    fn default() -> Self {
+        WallState {
+            shear_force: S::V::zero(),
+            gap: f64::INFINITY,
+        }
+    }
+}
+
+impl<S: Space> WallState<S> {
+    /// The state without its shear force, as [`ContactState::relaxed`].
+    pub fn relaxed(self) -> Self {
+        WallState {
+            shear_force: S::V::zero(),
+            ..self
         }
     }
 }
@@ -123,35 +135,26 @@ pub struct LinearLaw {
 }
 
 impl LinearLaw {
-    /// One force-displacement update; returns the new state and the force on side 2 (side 1 gets its negative).
+    /// One force-displacement update from the last step's shear force `shear`; returns the new shear force
+    /// and the force on side 2 (side 1 gets its negative).
     #[inline(always)]
-    pub fn update<S: Space>(
-        &self,
-        old: &LinearState<S>,
-        k: &Kinematics<S>,
-        dt: f64,
-    ) -> (LinearState<S>, S::V) {
+    pub fn update<S: Space>(&self, shear: S::V, k: &Kinematics<S>, dt: f64) -> (S::V, S::V) {
         let n = k.normal;
         if k.gap >= 0.0 {
-            return (
-                LinearState {
-                    shear_force: S::V::zero(),
-                    normal: n,
-                    gap: k.gap,
-                },
-                S::V::zero(),
-            );
+            return (S::V::zero(), S::V::zero());
         }
         let overlap = -k.gap;
         let vn = k.relative_velocity.dot(n);
         let vs = k.relative_velocity - n * vn;
-        // Only the part of the step spent in contact loads the shear spring.
-        let fraction = if old.gap > 0.0 {
-            overlap / (overlap + old.gap)
+        // Only the part of the step spent in contact loads the shear spring: the balls approached by
+        // `-vn dt` in the step, so they touched for `overlap` of it when that is less.
+        let approach = -vn * dt;
+        let fraction = if approach > overlap {
+            overlap / approach
         } else {
             1.0
         };
-        let carried = carry_shear::<S>(old.shear_force, old.normal, n, k.mean_spin * dt);
+        let carried = project_shear::<S>(shear, n, k.mean_spin * dt);
         let elastic_normal = self.kn * overlap;
         let mut shear = carried - vs * (self.ks * dt * fraction);
         let limit = self.friction * elastic_normal;
@@ -166,14 +169,7 @@ impl LinearLaw {
         if !sliding {
             force -= vs * self.cs;
         }
-        (
-            LinearState {
-                shear_force: shear,
-                normal: n,
-                gap: k.gap,
-            },
-            force,
-        )
+        (shear, force)
     }
 
     /// Translational stiffness this contact adds to each of its balls, for the critical timestep.
@@ -218,29 +214,22 @@ impl<S: Space> PairModel<S> for LinearPairs<'_> {
     ) -> (LinearState<S>, ContactOut<S>, Option<TooDeep>) {
         let d = balls.position[j] - balls.position[i];
         let dist = d.norm();
-        let gap = dist - balls.radius[i] - balls.radius[j];
-        if gap >= 0.0 {
-            // Apart (a neighbour-list pair within the skin, often a third of the list): no force, and only
-            // the gap is kept, to scale the first increment once they touch.
-            let state = LinearState {
-                gap,
-                normal: d * (1.0 / dist),
-                shear_force: S::V::zero(),
-            };
-            return (state, ContactOut::default(), None);
+        if dist >= balls.radius[i] + balls.radius[j] {
+            // Apart (a neighbour-list pair within the skin, often a third of the list): no force.
+            return (LinearState::default(), ContactOut::default(), None);
         }
         let m = balls.pair_along(i, j, d, dist);
-        let kin = Kinematics {
+        let kin = Kinematics::<S> {
             normal: m.normal,
             gap: m.gap,
             relative_velocity: m.relative_velocity,
             mean_spin: m.mean_spin,
         };
-        let (state, force) = self.law((i, j), balls).update(old, &kin, dt);
+        let (shear_force, force) = self.law((i, j), balls).update(old.shear_force, &kin, dt);
         let out = ContactOut::on_centre_line(force, m.normal, m.arms);
         let r = balls.radius[i].min(balls.radius[j]);
         (
-            state,
+            LinearState { shear_force },
             out,
             (-m.gap > r).then_some(TooDeep { overlap: -m.gap }),
         )
@@ -265,4 +254,5 @@ impl<S: Space> PairModel<S> for LinearPairs<'_> {
 crate::checkpoint::persist!([] LinearParams {
     modulus, stiffness_ratio, friction, normal_damping, shear_damping
 });
-crate::checkpoint::persist!([S: Space] LinearState<S> { shear_force, normal, gap });
+crate::checkpoint::persist!([S: Space] LinearState<S> { shear_force });
+crate::checkpoint::persist!([S: Space] WallState<S> { shear_force, gap });

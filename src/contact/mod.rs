@@ -399,7 +399,7 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
 pub struct WallContacts<S: Space> {
     pub ball: Vec<u32>,
     pub wall: Vec<u32>,
-    pub state: Buffered<linear::LinearState<S>>,
+    pub state: Buffered<linear::WallState<S>>,
     pub out: Buffered<ContactOut<S>>,
     /// Start of each ball's run.
     pub offsets: Vec<u32>,
@@ -419,7 +419,7 @@ impl<S: Space> WallContacts<S> {
                 state.push(self.state.cur[old]);
                 out.push(self.out.cur[old]);
             } else {
-                state.push(linear::LinearState::untouched());
+                state.push(linear::WallState::default());
                 out.push(ContactOut::default());
             }
         }
