@@ -23,7 +23,8 @@ use crate::Failure;
 /// Default tolerance of a target: the relative error the issue asks every Table 1 target to reach.
 pub const DEFAULT_TOLERANCE: f64 = 0.05;
 const DEFAULT_SCATTER: f64 = 0.25;
-const DEFAULT_SHEAR_NORMAL: [f64; 3] = [1e6, 2e6, 3e6];
+/// Low enough that a weak rock (Table 1's 5.57 MPa UCS) does not break beside its joint: see table1.toml.
+const DEFAULT_SHEAR_NORMAL: [f64; 3] = [0.2e6, 0.35e6, 0.5e6];
 const DEFAULT_EVALUATIONS: usize = 24;
 const DEFAULT_SPREAD_SEEDS: usize = 3;
 
