@@ -342,8 +342,8 @@ mod tests {
     }
 
     /// The projection that linear contacts use turns a shear force with its plane as the rotation does: the
-    /// same direction in 2D, and in 3D the same to second order in the turn (here 1e-3 rad of a plane turning
-    /// about an axis oblique to the force: they differ by 4.3e-7 of the force).
+    /// same direction in 2D, and in 3D the same to first order in the turn, differing at second order (here
+    /// 1e-3 rad of a plane turning about an axis oblique to the force: 4.3e-7 of the force).
     #[test]
     fn projected_shear_turns_with_its_plane_as_the_rotation_does() {
         let a: f64 = 1e-3;
@@ -365,7 +365,10 @@ mod tests {
         );
         assert!((projected.norm() - 3.0).abs() < 1e-12 && projected.dot(n).abs() < 1e-12);
         let gap = (rotated - projected).norm() / 3.0;
-        assert!(gap < a * a, "the two differ by {gap:e} of the force for a turn of {a}");
+        assert!(
+            gap < a * a,
+            "the two differ by {gap:e} of the force for a turn of {a}"
+        );
         // Without the turn the force would leave its plane by `a` of itself: the carry is not a no-op.
         assert!((f - projected).norm() / 3.0 > 0.1 * a);
     }

@@ -226,6 +226,8 @@ pub(crate) fn wall_pass<S: Space>(
                 relative_velocity: w.velocity - surface,
                 mean_spin: S::A::zero(),
             };
+            // The stored gap only finds a ball come round an edge; the law takes a first touch's share of the
+            // step from the approach, as for ball-ball contacts.
             let (shear_force, force) = law.update(cur[k].shear_force, &kin, dt);
             *state = WallState { shear_force, gap };
             *out = ContactOut::at(force, point, S::A::zero(), x, x);

@@ -836,9 +836,7 @@ impl<S: Space> World<S> {
             .copied()
             .filter(|p| !taken_pairs.contains(p))
             .collect();
-        self.linear = self
-            .linear
-            .rebuilt(n, rest, |_, _| LinearState::default());
+        self.linear = self.linear.rebuilt(n, rest, |_, _| LinearState::default());
         let old = &self.joints.contacts;
         taken.extend((0..old.len()).map(|c| (old.pairs[c], old.state.cur[c])));
         taken.sort_by_key(|t| t.0);
@@ -1002,7 +1000,11 @@ impl<S: Space> World<S> {
             .sum::<f64>()
             / free.len().max(1) as f64;
         // A contact touches while it carries a force.
-        let pairs = [&self.linear.out.cur, &self.bonds.contacts.out.cur, &self.joints.contacts.out.cur];
+        let pairs = [
+            &self.linear.out.cur,
+            &self.bonds.contacts.out.cur,
+            &self.joints.contacts.out.cur,
+        ];
         let (sum, n) = pairs
             .into_iter()
             .flatten()

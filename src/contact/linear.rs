@@ -256,3 +256,65 @@ crate::checkpoint::persist!([] LinearParams {
 });
 crate::checkpoint::persist!([S: Space] LinearState<S> { shear_force });
 crate::checkpoint::persist!([S: Space] WallState<S> { shear_force, gap });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::space::{Vec3, D3};
+
+    const DT: f64 = 1e-3;
+
+    fn law() -> LinearLaw {
+        LinearLaw {
+            kn: 1e6,
+            ks: 5e3,
+            friction: 10.0,
+            cn: 0.0,
+            cs: 0.0,
+        }
+    }
+
+    /// Balls 1 um into each other, sliding at 0.1 m/s along x, approaching at `vn` (negative closes).
+    fn touching(vn: f64) -> Kinematics<D3> {
+        Kinematics {
+            normal: Vec3([0.0, 0.0, 1.0]),
+            gap: -1e-6,
+            relative_velocity: Vec3([0.1, 0.0, vn]),
+            mean_spin: Vec3::zero(),
+        }
+    }
+
+    /// A contact's first step loads the shear spring for the share of the step spent touching: balls that
+    /// closed by 1e-5 m in the step and overlap by 1e-6 touched for a tenth of it.
+    #[test]
+    fn a_first_touch_loads_the_shear_spring_for_its_share_of_the_step() {
+        let (shear, force) = law().update(Vec3::zero(), &touching(-0.01), DT);
+        let full = 0.1 * 5e3 * DT;
+        assert!((shear.0[0] + 0.1 * full).abs() < 1e-12 * full, "{shear:?}");
+        assert!(
+            (force.0[2] - 1.0).abs() < 1e-12,
+            "normal force kn overlap: {force:?}"
+        );
+        // Closing by less than the overlap, the balls touched all step; separating, they touched before it.
+        for vn in [-1e-4, 0.01] {
+            let (shear, _) = law().update(Vec3::zero(), &touching(vn), DT);
+            assert!(
+                (shear.0[0] + full).abs() < 1e-12 * full,
+                "vn {vn}: {shear:?}"
+            );
+        }
+    }
+
+    /// The kept shear force carries on and grows by the step's increment; apart, the contact forgets it.
+    #[test]
+    fn the_shear_force_carries_over_and_is_dropped_apart() {
+        let kept = Vec3([-3.0, 0.0, 0.0]);
+        let (shear, _) = law().update(kept, &touching(0.0), DT);
+        assert!((shear.0[0] + 3.0 + 0.1 * 5e3 * DT).abs() < 1e-12);
+        let apart = Kinematics {
+            gap: 1e-9,
+            ..touching(0.0)
+        };
+        assert_eq!(law().update(kept, &apart, DT), (Vec3::zero(), Vec3::zero()));
+    }
+}

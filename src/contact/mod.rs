@@ -544,12 +544,17 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
         let old: Vec<usize> = order.iter().map(|&k| kept[k].0).collect();
         self.state = self.state.picked(&old);
         self.out = self.out.picked(&old);
-        for (&k, s) in order.iter().zip(self.state.cur.iter_mut()) {
+        let committed = self.state.cur.iter_mut().zip(self.out.cur.iter_mut());
+        for (&k, (s, o)) in order.iter().zip(committed) {
             if flipped[k] {
                 *s = s.swapped();
+                // The force on the new second ball, for reports until the next pass; its moment is not
+                // known here, and the gather reads only what that pass writes.
+                o.force = -o.force;
             }
         }
         self.state.sync();
+        self.out.sync();
         self.adjacency = Adjacency::from_pairs(balls, &self.pairs);
         old
     }

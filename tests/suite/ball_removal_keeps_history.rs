@@ -4,7 +4,8 @@
 
 use rockdem::{BallSpec, BondParams, LinearParams, Settings, Strength, Vec3, World, D3};
 
-fn sheared_pair(with_bystander: bool) -> (World<D3>, u64, u64) {
+/// A bonded pair, ball `b` sheared past ball `a` for 50 steps, and maybe a bystander ball added first.
+fn bonded_pair(with_bystander: bool) -> (World<D3>, Option<u64>, u64, u64) {
     let settings = Settings::<D3> {
         linear: LinearParams::new(1e8, 1.0, 10.0),
         ..Default::default()
@@ -35,6 +36,11 @@ fn sheared_pair(with_bystander: bool) -> (World<D3>, u64, u64) {
     w.add_bond(a, b).unwrap();
     w.set_velocity(b, Vec3([0.0, 0.01, 0.0])).unwrap();
     w.cycle(50).unwrap();
+    (w, bystander, a, b)
+}
+
+fn sheared_pair(with_bystander: bool) -> (World<D3>, u64, u64) {
+    let (mut w, bystander, a, b) = bonded_pair(with_bystander);
     if let Some(id) = bystander {
         w.remove_ball(id).unwrap();
     }
@@ -77,4 +83,24 @@ fn removing_a_ball_keeps_the_other_contacts_history() {
         (s1.0[1] - s2.0[1]).abs() <= 1e-12 * s2.0[1].abs(),
         "bond shear {s1:?} vs {s2:?}"
     );
+}
+
+/// The removal moves the last ball into the freed slot, so the pair's balls swap order in the list. Before the
+/// next step the report still gives the last step's force, on whichever ball is now second.
+#[test]
+fn the_reported_force_turns_with_the_pair_when_its_balls_swap_order() {
+    let (mut w, bystander, a, b) = bonded_pair(true);
+    let on_b = |w: &World<D3>| {
+        let c = w.contacts().next().expect("the pair touches");
+        assert_eq!((c.balls.0.min(c.balls.1), c.balls.0.max(c.balls.1)), (a, b));
+        if c.balls.1 == b {
+            c.force
+        } else {
+            Vec3(c.force.0.map(|x| -x))
+        }
+    };
+    let before = on_b(&w);
+    assert!(before.0[0] > 0.0, "b is pushed away from a: {before:?}");
+    w.remove_ball(bystander.expect("a bystander")).unwrap();
+    assert_eq!(on_b(&w), before);
 }
