@@ -12,8 +12,9 @@
 /// genesis installs its isotropic stress again after each round of floater growth, so every specimen
 /// changes; a ball meets a bounded wall's edge (shear boxes); the closure's contact closure is force-weighted.
 /// 4: the lab tests load with density scaling (`lab::DENSITY_SCALING`). 5: linear contacts keep only their shear
-/// force (the first touch's share of a step and the turn of the contact plane follow from the motion).
-pub const RESULTS_REVISION: u32 = 5;
+/// force (the first touch's share of a step and the turn of the contact plane follow from the motion). 6: the
+/// calibration reads a shear test's joint stiffness and residuals from the joint's own stresses.
+pub const RESULTS_REVISION: u32 = 6;
 
 pub mod ball;
 pub mod checkpoint;

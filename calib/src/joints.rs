@@ -345,6 +345,9 @@ pub struct ShearRunOutput {
     pub residual_shear_pa: f64,
     /// The joint contacts' own residual shear stress.
     pub joint_residual_shear_pa: f64,
+    /// The initial slope of the joint contacts' own shear stress (see
+    /// [`rockdem::lab::shear::ShearRun::joint_shear_stiffness`]).
+    pub joint_shear_stiffness_pa_per_m: f64,
     pub bond_breaks_tension: usize,
     pub bond_breaks_shear: usize,
     /// Bond breaks within one largest ball diameter of the joint.
@@ -369,6 +372,7 @@ impl From<&ShearRun> for ShearRunOutput {
             peak_shear_pa: r.peak_shear,
             residual_shear_pa: r.residual_shear,
             joint_residual_shear_pa: r.joint_residual_shear,
+            joint_shear_stiffness_pa_per_m: r.joint_shear_stiffness,
             bond_breaks_tension: r.breaks.tension,
             bond_breaks_shear: r.breaks.shear,
             breaks_near_joint: r.breaks_near_joint,

@@ -110,6 +110,11 @@ pub struct ShearRun {
     pub curve: Vec<ShearPoint>,
     /// Initial slope of shear stress against shear displacement (secant to half the peak) [Pa/m].
     pub shear_stiffness: f64,
+    /// The same slope of the joint's own shear stress. The walls' starts with the wave the box sends through
+    /// its half as it sets off (about density x wave speed x box speed, 0.08 MPa in the 3D Table 1 box at
+    /// 0.1 m/s), which at a low normal stress passes half the peak before the joint is loaded at all (a
+    /// secant of 33 GPa/m for k_s^J = 0.59 GPa/m at 0.2 MPa); the joint's own stress rises from zero.
+    pub joint_shear_stiffness: f64,
     pub peak_shear: f64,
     /// Mean shear stress over the last fifth of the shear displacement.
     pub residual_shear: f64,
@@ -399,7 +404,8 @@ fn shear_run<S: Space>(
     Ok(ShearRun {
         normal_stress,
         shear_displacement: total,
-        shear_stiffness: initial_slope(&curve),
+        shear_stiffness: initial_slope(&curve, |p| p.shear_stress),
+        joint_shear_stiffness: initial_slope(&curve, |p| p.joint_shear_stress),
         peak_shear: peak,
         residual_shear: residual(&curve, total, |p| p.shear_stress),
         joint_residual_shear: residual(&curve, total, |p| p.joint_shear_stress),
@@ -454,13 +460,13 @@ fn consolidate<S: Space>(
     Ok(())
 }
 
-/// Secant slope from the start to where the shear stress first reaches half its peak.
-fn initial_slope(curve: &[ShearPoint]) -> f64 {
-    let peak = curve.iter().map(|p| p.shear_stress).fold(0.0, f64::max);
+/// Secant slope of a stress from the start to where it first reaches half its peak.
+fn initial_slope(curve: &[ShearPoint], stress: impl Fn(&ShearPoint) -> f64) -> f64 {
+    let peak = curve.iter().map(&stress).fold(0.0, f64::max);
     curve
         .iter()
-        .find(|p| p.shear_stress >= 0.5 * peak && p.shear_displacement > 0.0)
-        .map_or(0.0, |p| p.shear_stress / p.shear_displacement)
+        .find(|p| stress(p) >= 0.5 * peak && p.shear_displacement > 0.0)
+        .map_or(0.0, |p| stress(p) / p.shear_displacement)
 }
 
 /// Mean of a stress over the last fifth of the displacement.

@@ -545,12 +545,15 @@ impl<'a> Runner<'a> {
             v.insert(TargetKind::Cohesion, fit.cohesion);
         }
         if let Some(first) = shear.first() {
+            // The joint's own stresses, as a quasi-static lab's load cell reads them: the walls' also carry
+            // the wave the box sends off as it starts and the drag of local damping on the moving half
+            // (see `rockdem::lab::shear::ShearRun`).
             let sigma: Vec<f64> = shear.iter().map(|r| r.normal_stress).collect();
-            let residual: Vec<f64> = shear.iter().map(|r| r.residual_shear).collect();
+            let residual: Vec<f64> = shear.iter().map(|r| r.joint_residual_shear).collect();
             let line = linear_fit("normal stress", &sigma, "shear strength", &residual)
                 .map_err(|e| e.to_string())?;
             v.insert(TargetKind::JointFrictionAngle, line.slope.atan());
-            v.insert(TargetKind::JointShearStiffness, first.shear_stiffness);
+            v.insert(TargetKind::JointShearStiffness, first.joint_shear_stiffness);
         }
         if let Some((k, x)) = values.values.iter().find(|(_, x)| !x.is_finite()) {
             return Err(format!("{} came out as {x}", k.key()));
