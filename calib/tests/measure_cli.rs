@@ -404,6 +404,35 @@ fn a_joint_test_needs_a_joint_and_only_its_own_options() {
     assert_refused(&measure("shear", &micro, &["--dim", "3"]), "specimen.shape");
 }
 
+/// At a low normal stress the walls' stress starts with the wave the box sends off as it starts, which passes
+/// half the peak before the joint is loaded (here the walls' secant reads about 150 GPa/m); the joint's own
+/// stiffness comes from its contacts, whose k_s^J is Table 2's 1 GPa/m. Their strips (2 r_min wide) can
+/// overlap along a 2D joint where a ball touches two across it, or leave gaps, so the bound is a factor of 2.
+#[test]
+fn the_joint_own_shear_stiffness_follows_its_contacts_at_a_low_normal_stress() {
+    let dir = scratch("shear-stiffness");
+    let micro = write_micro(&dir, &jointed_2d("0 1/mm"));
+    let args = [
+        "--dim",
+        "2",
+        "--json",
+        "--normal-stress",
+        "0.2 MPa",
+        "--shear-displacement",
+        "0.5 mm",
+    ];
+    let v = json_of(&measure("shear", &micro, &args));
+    let run = &v["runs"][0];
+    let (own, walls) = (
+        finite(run, "joint_shear_stiffness_pa_per_m"),
+        finite(run, "shear_stiffness_pa_per_m"),
+    );
+    assert!(
+        (0.5e9..2e9).contains(&own),
+        "joint's own {own:e} Pa/m, walls' {walls:e} Pa/m"
+    );
+}
+
 /// A smooth joint (SJCM, mu 0.5) sheared under 1 MPa slides at about mu sigma = 0.5 MPa. The bound is loose
 /// (0.3 to 0.8 MPa) because the joint of about 25 ball pairs in a 30 mm box is no plane: pairs that slide up
 /// or down each other add or take away some shear, the box's gap and lid leave edge effects, a bond or two
