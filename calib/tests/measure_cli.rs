@@ -404,24 +404,30 @@ fn a_joint_test_needs_a_joint_and_only_its_own_options() {
     assert_refused(&measure("shear", &micro, &["--dim", "3"]), "specimen.shape");
 }
 
+/// `measure shear --dim 2 --json` with `options` on the SJCM joint of [`jointed_2d`], in scratch folder `name`.
+fn sjcm_shear_json(name: &str, options: &[&str]) -> Value {
+    let dir = scratch(name);
+    let micro = write_micro(&dir, &jointed_2d("0 1/mm"));
+    let mut args = vec!["--dim", "2", "--json"];
+    args.extend_from_slice(options);
+    json_of(&measure("shear", &micro, &args))
+}
+
 /// At a low normal stress the walls' stress starts with the wave the box sends off as it starts, which passes
 /// half the peak before the joint is loaded (here the walls' secant reads about 150 GPa/m); the joint's own
 /// stiffness comes from its contacts, whose k_s^J is Table 2's 1 GPa/m. Their strips (2 r_min wide) can
 /// overlap along a 2D joint where a ball touches two across it, or leave gaps, so the bound is a factor of 2.
 #[test]
 fn the_joint_own_shear_stiffness_follows_its_contacts_at_a_low_normal_stress() {
-    let dir = scratch("shear-stiffness");
-    let micro = write_micro(&dir, &jointed_2d("0 1/mm"));
-    let args = [
-        "--dim",
-        "2",
-        "--json",
-        "--normal-stress",
-        "0.2 MPa",
-        "--shear-displacement",
-        "0.5 mm",
-    ];
-    let v = json_of(&measure("shear", &micro, &args));
+    let v = sjcm_shear_json(
+        "shear-stiffness",
+        &[
+            "--normal-stress",
+            "0.2 MPa",
+            "--shear-displacement",
+            "0.5 mm",
+        ],
+    );
     let run = &v["runs"][0];
     let (own, walls) = (
         finite(run, "joint_shear_stiffness_pa_per_m"),
@@ -439,12 +445,7 @@ fn the_joint_own_shear_stiffness_follows_its_contacts_at_a_low_normal_stress() {
 /// breaks, and the residual is a mean over only 0.1 mm of a 0.5 mm run.
 #[test]
 fn a_small_shear_run_slides_near_mu_sigma_and_reports_the_joint_keys() {
-    let dir = scratch("shear");
-    let micro = write_micro(&dir, &jointed_2d("0 1/mm"));
-    let args = [
-        "--dim",
-        "2",
-        "--json",
+    let options = [
         "--joint-rule",
         "jsc",
         "--normal-stress",
@@ -452,7 +453,7 @@ fn a_small_shear_run_slides_near_mu_sigma_and_reports_the_joint_keys() {
         "--shear-displacement",
         "0.5 mm",
     ];
-    let v = json_of(&measure("shear", &micro, &args));
+    let v = sjcm_shear_json("shear", &options);
     assert_eq!(v["test"], "shear");
     assert_eq!(v["joint_rule"], "jsc");
     for key in ["shear_stiffness_pa_per_m", "peak_shear_pa"] {
