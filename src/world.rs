@@ -1221,9 +1221,7 @@ impl<S: Space> World<S> {
                 &mut self.wall_contacts,
             ),
         };
-        let linear_model = LinearPairs {
-            params: &self.settings.linear,
-        };
+        let linear_model = LinearPairs::new(&self.settings.linear);
         self.scratch.force.fill(S::V::zero());
         self.scratch.moment.fill(S::A::zero());
         let mut sums = BallSums {

@@ -42,15 +42,45 @@ impl LinearParams {
     /// `mass` the contact's effective mass `m1 m2 / (m1 + m2)`.
     #[inline(always)]
     pub fn law<S: Space>(&self, r: f64, length: f64, mass: f64) -> LinearLaw {
-        let kn = self.modulus * S::contact_area(r) / length;
-        let ks = kn / self.stiffness_ratio;
+        self.factors().law::<S>(r, length, mass)
+    }
+
+    /// What the law takes from the parameters alone, for a pass to work out once rather than per contact.
+    pub fn factors(&self) -> LinearFactors {
+        LinearFactors {
+            params: *self,
+            // A wall contact works these out for itself: skip the root there when there is no dashpot.
+            root_ratio: if self.shear_damping > 0.0 {
+                self.stiffness_ratio.sqrt()
+            } else {
+                1.0
+            },
+        }
+    }
+}
+
+/// [`LinearParams`] with the root of the stiffness ratio, which the shear dashpot divides by. The law keeps
+/// the parameters' own divisions, so a pass gives the same bits as a contact worked out alone.
+#[derive(Clone, Copy, Debug)]
+pub struct LinearFactors {
+    params: LinearParams,
+    root_ratio: f64,
+}
+
+impl LinearFactors {
+    /// See [`LinearParams::law`].
+    #[inline(always)]
+    pub fn law<S: Space>(&self, r: f64, length: f64, mass: f64) -> LinearLaw {
+        let p = &self.params;
+        let kn = p.modulus * S::contact_area(r) / length;
+        let ks = kn / p.stiffness_ratio;
         // Most rock tests run without dashpots; skip the square root in the hot loop then. Both dashpots
         // share it: `sqrt(m k_s) = sqrt(m k_n) / sqrt(kappa)`.
-        let (cn, cs) = if self.normal_damping > 0.0 || self.shear_damping > 0.0 {
+        let (cn, cs) = if p.normal_damping > 0.0 || p.shear_damping > 0.0 {
             let critical = 2.0 * (mass * kn).sqrt();
             (
-                self.normal_damping * critical,
-                self.shear_damping * critical / self.stiffness_ratio.sqrt(),
+                p.normal_damping * critical,
+                p.shear_damping * critical / self.root_ratio,
             )
         } else {
             (0.0, 0.0)
@@ -58,7 +88,7 @@ impl LinearParams {
         LinearLaw {
             kn,
             ks,
-            friction: self.friction,
+            friction: p.friction,
             cn,
             cs,
         }
@@ -180,8 +210,8 @@ impl LinearLaw {
 }
 
 /// Linear contacts between balls.
-pub struct LinearPairs<'a> {
-    pub params: &'a LinearParams,
+pub struct LinearPairs {
+    factors: LinearFactors,
 }
 
 /// A ball-ball contact whose overlap exceeds the smaller radius: the step has gone wrong.
@@ -189,16 +219,22 @@ pub struct TooDeep {
     pub overlap: f64,
 }
 
-impl LinearPairs<'_> {
+impl LinearPairs {
+    pub fn new(params: &LinearParams) -> Self {
+        LinearPairs {
+            factors: params.factors(),
+        }
+    }
+
     #[inline(always)]
     fn law<S: Space>(&self, (i, j): (usize, usize), balls: &BallView<S>) -> LinearLaw {
         let (ri, rj) = (balls.radius[i], balls.radius[j]);
-        self.params
+        self.factors
             .law::<S>(ri.min(rj), ri + rj, balls.effective_mass(i, j))
     }
 }
 
-impl<S: Space> PairModel<S> for LinearPairs<'_> {
+impl<S: Space> PairModel<S> for LinearPairs {
     type State = LinearState<S>;
     type Event = TooDeep;
     const DYNAMIC_STIFFNESS: bool = false;
@@ -213,12 +249,14 @@ impl<S: Space> PairModel<S> for LinearPairs<'_> {
         dt: f64,
     ) -> (LinearState<S>, ContactOut<S>, Option<TooDeep>) {
         let d = balls.position[j] - balls.position[i];
-        let dist = d.norm();
-        if dist >= balls.radius[i] + balls.radius[j] {
-            // Apart (a neighbour-list pair within the skin, often a third of the list): no force.
+        let reach = balls.radius[i] + balls.radius[j];
+        let dist2 = d.norm2();
+        if dist2 >= reach * reach {
+            // Apart (a neighbour-list pair within the skin, often a third of the list): no force, and no root.
+            // The same pairs as `dist >= reach`, but for one at exactly `reach`, whose law gives no force.
             return (LinearState::default(), ContactOut::default(), None);
         }
-        let m = balls.pair_along(i, j, d, dist);
+        let m = balls.pair_along(i, j, d, dist2.sqrt());
         let kin = Kinematics::<S> {
             normal: m.normal,
             gap: m.gap,
