@@ -961,8 +961,16 @@ fn hold_floaters_at_stress<S: Space>(
     }
     // A ball removed can leave a neighbour it held loose: that one grows rather than going too, or the
     // removals cascade through a small specimen (76 balls went down to 71 and no longer carried a joint test).
-    grow_floaters(world, grown)?;
+    // Taking balls out of a frictionless packing at so small a stress can also unjam it around the hole:
+    // where growing alone does not hold the neighbours, the stress goes back in before they grow again, or
+    // they go too, and theirs after them (seed 2 of the 2D 40 x 80 mm specimen lost a third of its balls).
     loop {
+        grow_floaters(world, grown)?;
+        if floaters(world).is_empty() {
+            return Ok(removed);
+        }
+        install_isotropic_stress(world, vessel, stress, modulus)?;
+        grow_floaters(world, grown)?;
         let loose = floaters(world);
         if loose.is_empty() {
             return Ok(removed);

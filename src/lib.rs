@@ -13,8 +13,10 @@
 /// changes; a ball meets a bounded wall's edge (shear boxes); the closure's contact closure is force-weighted.
 /// 4: the lab tests load with density scaling (`lab::DENSITY_SCALING`). 5: linear contacts keep only their shear
 /// force (the first touch's share of a step and the turn of the contact plane follow from the motion). 6: the
-/// calibration reads a shear test's joint stiffness and residuals from the joint's own stresses.
-pub const RESULTS_REVISION: u32 = 6;
+/// calibration reads a shear test's joint stiffness and residuals from the joint's own stresses. 7: where
+/// growth alone does not hold the neighbours of removed floaters, genesis installs the stress again before
+/// they grow, so a packing whose removals used to cascade changes.
+pub const RESULTS_REVISION: u32 = 7;
 
 pub mod ball;
 pub mod checkpoint;

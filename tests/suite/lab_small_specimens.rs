@@ -555,3 +555,40 @@ fn triaxial_input_is_checked_before_any_run() {
         );
     }
 }
+
+/// Removing the last few floaters at the isotropic stress unjams the frictionless packing around them; their
+/// neighbours, loose then, used to be removed in turn. Seed 2 of this specimen lost 87 of its 256 balls that
+/// way and ended at a porosity of 0.45 with its bottom third nearly empty (12, 8 and 7 balls in the lowest
+/// eighths against about 30 elsewhere), and read E 0.27 GPa against 1.18-1.37 GPa for seeds 1 and 3-10. Where
+/// growing alone does not hold the neighbours, the stress is now installed again before they grow: 9 balls go,
+/// the porosity is 0.195, E 1.29 GPa.
+#[test]
+fn removing_floaters_does_not_cascade_into_a_hole() {
+    let s = specimen(
+        &MicroParams {
+            seed: 2,
+            ..table2()
+        },
+        0.04,
+    );
+    assert!(
+        (s.report.porosity - 0.18).abs() < 0.025,
+        "porosity {}",
+        s.report.porosity
+    );
+    let b = s.world.balls();
+    let mut quarters = [0usize; 4];
+    for x in &b.position {
+        // The specimen is 80 mm high about its centre.
+        let k = ((x.get(1) + 0.04) / 0.02).clamp(0.0, 3.0) as usize;
+        quarters[k] += 1;
+    }
+    for (k, &n) in quarters.iter().enumerate() {
+        let share = n as f64 / b.len() as f64;
+        assert!(
+            (0.2..0.3).contains(&share),
+            "quarter {k} of the height holds {n} of {} balls: {quarters:?}",
+            b.len()
+        );
+    }
+}
