@@ -953,6 +953,10 @@ fn hold_floaters_at_stress<S: Space>(
         install_isotropic_stress(world, vessel, stress, modulus)?;
         loose = floaters(world);
     }
+    // Most balls still loose: the packing is too loose to hold, and the caller refuses it once they are gone.
+    if share(world, &loose) > 0.5 {
+        return remove_balls(world, loose, grown);
+    }
     // Removing more would leave holes (a specimen a few balls across can have 7% loose after every round):
     // those grow until held instead, and the stress ends above the one asked.
     let mut removed = 0;
