@@ -942,19 +942,19 @@ fn hold_floaters_at_stress<S: Space>(
     grown: &mut BTreeSet<u64>,
 ) -> Result<usize> {
     let share = |w: &World<S>, loose: &[u64]| loose.len() as f64 / w.balls().len() as f64;
+    // Most balls loose: the packing is too loose to hold and growth would not save it; the caller refuses it
+    // once they are gone.
+    let too_loose = |w: &World<S>, loose: &[u64]| share(w, loose) > 0.5;
     let mut loose = floaters(world);
     for _ in 0..FLOATER_ROUNDS_AT_STRESS {
-        // Most balls loose: the packing is too loose to hold; growth would not save it (refused by the caller).
-        let fraction = share(world, &loose);
-        if fraction <= FLOATERS_LEFT || fraction > 0.5 {
+        if share(world, &loose) <= FLOATERS_LEFT || too_loose(world, &loose) {
             break;
         }
         grow_floaters(world, grown)?;
         install_isotropic_stress(world, vessel, stress, modulus)?;
         loose = floaters(world);
     }
-    // Most balls still loose: the packing is too loose to hold, and the caller refuses it once they are gone.
-    if share(world, &loose) > 0.5 {
+    if too_loose(world, &loose) {
         return remove_balls(world, loose, grown);
     }
     // Removing more would leave holes (a specimen a few balls across can have 7% loose after every round):

@@ -23,16 +23,21 @@ fn ucs_of(m: &MicroParams) -> UniaxialResult {
     uniaxial(&specimen(m, 0.04), &LoadingOptions::default(), &mut |_| {}).unwrap()
 }
 
-#[test]
-fn genesis_reaches_target_porosity_without_floaters() {
-    let s = specimen(&table2(), 0.05);
-    // 0.18 is about where this protocol jams in 2D; where exactly depends on the packing: seeds 1-4 of this
-    // specimen end at 0.201, 0.182, 0.177 and 0.198; the tests below show what a target off jamming gives.
+/// [`specimen`] asks 0.18, about where this protocol jams in 2D; where exactly depends on the packing.
+fn assert_porosity_at_jamming(s: &Specimen<D2>) {
     assert!(
         (s.report.porosity - 0.18).abs() < 0.025,
         "porosity {}",
         s.report.porosity
     );
+}
+
+#[test]
+fn genesis_reaches_target_porosity_without_floaters() {
+    let s = specimen(&table2(), 0.05);
+    // Seeds 1-4 of this specimen end at 0.201, 0.182, 0.177 and 0.198; the tests below show what a target off
+    // jamming gives.
+    assert_porosity_at_jamming(&s);
     let b = s.world.balls();
     let counts = s.world.contacts_per_ball();
     let rmax = b.max_radius();
@@ -571,11 +576,7 @@ fn removing_floaters_does_not_cascade_into_a_hole() {
         },
         0.04,
     );
-    assert!(
-        (s.report.porosity - 0.18).abs() < 0.025,
-        "porosity {}",
-        s.report.porosity
-    );
+    assert_porosity_at_jamming(&s);
     let b = s.world.balls();
     let mut quarters = [0usize; 4];
     for x in &b.position {
