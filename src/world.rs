@@ -1170,7 +1170,15 @@ impl<S: Space> World<S> {
         // 2. Law of motion.
         let clock = Instant::now();
         let scale = &self.inertia_scale[..if self.inertia_scale.len() == n { n } else { 0 }];
-        if let Some(i) = law_of_motion(&self.balls, scale, &self.settings, dt, &mut self.scratch) {
+        let motion = law_of_motion(
+            &self.balls,
+            scale,
+            &self.reference,
+            &self.settings,
+            dt,
+            &mut self.scratch,
+        );
+        if let Some(i) = motion.fault {
             return Err(self.ball_fault(step, i, "position or velocity is no longer finite"));
         }
         self.times.motion += clock.elapsed();
@@ -1186,7 +1194,7 @@ impl<S: Space> World<S> {
 
         // 4. Contact detection (Verlet skin).
         let clock = Instant::now();
-        let (displacement, speed) = self.displacement_and_speed();
+        let (displacement, speed) = (motion.moved, motion.speed);
         let wall_moved = self.walls.iter().map(|w| w.moved).fold(0.0, f64::max);
         let rebuild = force_rebuild
             || self.reference.len() != n
@@ -1222,8 +1230,6 @@ impl<S: Space> World<S> {
             ),
         };
         let linear_model = LinearPairs::new(&self.settings.linear);
-        self.scratch.force.fill(S::V::zero());
-        self.scratch.moment.fill(S::A::zero());
         let mut sums = BallSums {
             force: &mut self.scratch.force,
             moment: &mut self.scratch.moment,
@@ -1421,25 +1427,6 @@ impl<S: Space> World<S> {
         }
     }
 
-    /// Largest displacement since the last build and largest speed, over the scratch state.
-    fn displacement_and_speed(&self) -> (f64, f64) {
-        let s = &self.scratch;
-        // Without a reference (balls added or removed) every ball counts as having moved too far.
-        let fresh = self.reference.len() != s.position.len();
-        (0..s.position.len())
-            .into_par_iter()
-            .with_min_len(GRAIN)
-            .map(|i| {
-                let moved = if fresh {
-                    f64::INFINITY
-                } else {
-                    (s.position[i] - self.reference[i]).norm()
-                };
-                (moved, s.velocity[i].norm())
-            })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)))
-    }
-
     fn build_lists(&self) -> Result<Lists<S>> {
         let x = &self.scratch.position;
         let r = &self.balls.radius;
@@ -1540,15 +1527,25 @@ fn fixed_stiffness<S: Space, L: PairModel<S>, B: PairModel<S>>(
     }
 }
 
-/// Stage 2: `v += dt F/m` with local damping `F_i - alpha |F_i| sign(v_i)`, then `x += dt v`. Returns the first
-/// ball whose new state is not finite.
+/// What stage 2 finds on its way over the balls, so that no other pass reads them again before the forces:
+/// how far the farthest ball now is from where the neighbour lists were built (infinite without a
+/// reference for every ball), the highest speed, and the first ball whose new state is not finite.
+struct Motion {
+    moved: f64,
+    speed: f64,
+    fault: Option<usize>,
+}
+
+/// Stage 2: `v += dt F/m` with local damping `F_i - alpha |F_i| sign(v_i)`, then `x += dt v`; the step's force
+/// and moment sums start from zero here, where each ball's are in cache anyway.
 fn law_of_motion<S: Space>(
     b: &Balls<S>,
     scale: &[f64],
+    reference: &[S::V],
     s: &Settings<S>,
     dt: f64,
     out: &mut Scratch<S>,
-) -> Option<usize> {
+) -> Motion {
     let alpha = s.local_damping;
     let damp = |f: f64, v: f64| {
         if alpha == 0.0 {
@@ -1557,13 +1554,18 @@ fn law_of_motion<S: Space>(
             f - alpha * f.abs() * v.signum() * f64::from(v != 0.0)
         }
     };
-    out.position
+    let referenced = reference.len() == b.len();
+    // Squared lengths: the root of the largest is the largest root, to the bit.
+    let (moved2, speed2, fault) = out
+        .position
         .par_iter_mut()
         .zip(out.velocity.par_iter_mut())
         .zip(out.spin.par_iter_mut())
+        .zip(out.force.par_iter_mut())
+        .zip(out.moment.par_iter_mut())
         .enumerate()
         .with_min_len(GRAIN)
-        .filter_map(|(i, ((x, v), w))| {
+        .map(|(i, ((((x, v), w), f_sum), m_sum))| {
             let inertial = scale.get(i).copied().unwrap_or(1.0);
             *v = if b.fixity[i].translation {
                 b.velocity[i]
@@ -1578,9 +1580,25 @@ fn law_of_motion<S: Space>(
                 b.spin[i] + m.zip_map(b.spin[i], damp) * (dt / (b.inertia[i] * inertial))
             };
             *x = b.position[i] + *v * dt;
-            (!(x.is_finite() && v.is_finite() && w.is_finite())).then_some(i)
+            *f_sum = S::V::zero();
+            *m_sum = S::A::zero();
+            let moved2 = if referenced {
+                (*x - reference[i]).norm2()
+            } else {
+                f64::INFINITY
+            };
+            let finite = x.is_finite() && v.is_finite() && w.is_finite();
+            (moved2, v.norm2(), if finite { usize::MAX } else { i })
         })
-        .min()
+        .reduce(
+            || (0.0, 0.0, usize::MAX),
+            |a, c| (a.0.max(c.0), a.1.max(c.1), a.2.min(c.2)),
+        );
+    Motion {
+        moved: moved2.sqrt(),
+        speed: speed2.sqrt(),
+        fault: (fault != usize::MAX).then_some(fault),
+    }
 }
 
 #[cfg(test)]
