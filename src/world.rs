@@ -199,6 +199,8 @@ pub struct World<S: Space> {
     reference: Vec<S::V>,
     skin: f64,
     scratch: Scratch<S>,
+    /// The walls as they were before the running step moved them, put back if it fails.
+    walls_before: Vec<Wall<S>>,
     /// The fixed part of the contact stiffness; `None` once it has to be summed again.
     stiffness: Option<FixedStiffness>,
     critical_dt: f64,
@@ -234,6 +236,7 @@ impl<S: Space> Clone for World<S> {
             reference: self.reference.clone(),
             skin: self.skin,
             scratch: self.scratch.clone(),
+            walls_before: Vec::new(),
             stiffness: self.stiffness.clone(),
             critical_dt: self.critical_dt,
             limiting_ball: self.limiting_ball,
@@ -310,6 +313,7 @@ impl<S: Space> Persist for World<S> {
             reference: Persist::take(r)?,
             skin: Persist::take(r)?,
             scratch: Persist::take(r)?,
+            walls_before: Vec::new(),
             stiffness: Persist::take(r)?,
             critical_dt: Persist::take(r)?,
             limiting_ball: Persist::take(r)?,
@@ -349,6 +353,7 @@ impl<S: Space> World<S> {
             reference: vec![],
             skin: 0.0,
             scratch: Scratch::default(),
+            walls_before: Vec::new(),
             stiffness: None,
             critical_dt: f64::INFINITY,
             limiting_ball: 0,
@@ -1093,15 +1098,16 @@ impl<S: Space> World<S> {
     /// A step (or a refresh) that fails, by an error or by a panic a host catches (the C ABI does), leaves the
     /// world as it was: the walls, which move first, go back, and the balls are only committed at its end.
     fn advance_or_restore(&mut self, dt: f64, force_rebuild: bool) -> Result<()> {
-        let walls = self.walls.clone();
+        // Into a copy kept from step to step, so a step allocates nothing here.
+        self.walls_before.clone_from(&self.walls);
         match catch_unwind(AssertUnwindSafe(|| self.advance(dt, force_rebuild))) {
             Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => {
-                self.walls = walls;
+                std::mem::swap(&mut self.walls, &mut self.walls_before);
                 Err(e)
             }
             Err(panic) => {
-                self.walls = walls;
+                std::mem::swap(&mut self.walls, &mut self.walls_before);
                 resume_unwind(panic)
             }
         }
@@ -1284,14 +1290,11 @@ impl<S: Space> World<S> {
         self.times.forces += clock.elapsed();
 
         let clock = Instant::now();
-        let outputs: Vec<_> = [
+        let outputs = [
             linear.outputs(),
             self.bonds.contacts.outputs(),
             joint_contacts.outputs(),
-        ]
-        .into_iter()
-        .filter(|o| !o.is_empty())
-        .collect();
+        ];
         if let Some(i) = gather(&outputs, wall_contacts, sums) {
             return Err(self.ball_fault(step, i, "contact force is no longer finite"));
         }

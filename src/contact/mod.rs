@@ -178,50 +178,106 @@ pub fn pair_pass<S: Space, M: PairModel<S>>(
     if list.is_empty() {
         return Vec::new();
     }
-    let (pairs, cur, adjacency) = (&list.pairs, &list.state.cur, &list.adjacency);
-    // Each block of balls owns one run of the sorted list: split the step's arrays there, so every block
-    // writes only its own contacts and balls.
+    let pass = Pass {
+        balls,
+        model,
+        dt,
+        pairs: &list.pairs,
+        cur: &list.state.cur,
+        adjacency: &list.adjacency,
+    };
     let n = sums.force.len();
-    let mut blocks = Vec::with_capacity(n.div_ceil(BALL_BLOCK));
-    let (mut state, mut out) = (&mut list.state.nxt[..], &mut list.out.nxt[..]);
-    let (mut force, mut moment) = (&mut sums.force[..], &mut sums.moment[..]);
-    for first in (0..n).step_by(BALL_BLOCK) {
-        let (start, end) = (
-            adjacency.owned_from(first),
-            adjacency.owned_from(first + BALL_BLOCK),
+    let block = PassBlock {
+        first: 0,
+        state: &mut list.state.nxt,
+        out: &mut list.out.nxt,
+        force: sums.force,
+        moment: sums.moment,
+    };
+    pass.run(block, n.div_ceil(BALL_BLOCK))
+}
+
+/// What every block of a pass reads.
+struct Pass<'a, S: Space, M: PairModel<S>> {
+    balls: &'a BallView<'a, S>,
+    model: &'a M,
+    dt: f64,
+    pairs: &'a [(u32, u32)],
+    cur: &'a [M::State],
+    adjacency: &'a Adjacency,
+}
+
+/// A run of balls from `first` and what a pass writes for them: their own contacts' states and outputs (one
+/// run of the sorted list) and their sums.
+struct PassBlock<'b, S: Space, St> {
+    first: usize,
+    state: &'b mut [St],
+    out: &'b mut [SecondOut<S>],
+    force: &'b mut [S::V],
+    moment: &'b mut [S::A],
+}
+
+impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
+    /// Halves the balls at a block boundary (and their contacts where that ball's run starts) until one block
+    /// is left, so the parallel split allocates nothing; the events come back in contact order.
+    fn run(&self, b: PassBlock<S, M::State>, blocks: usize) -> Vec<(usize, M::Event)> {
+        if blocks <= 1 {
+            return self.block(b);
+        }
+        let half = blocks / 2;
+        let split = b.first + half * BALL_BLOCK;
+        let (contacts, width) = (
+            self.adjacency.owned_from(split) - self.adjacency.owned_from(b.first),
+            split - b.first,
         );
-        let width = (n - first).min(BALL_BLOCK);
-        let (s, s_rest) = std::mem::take(&mut state).split_at_mut(end - start);
-        let (o, o_rest) = std::mem::take(&mut out).split_at_mut(end - start);
-        let (f, f_rest) = std::mem::take(&mut force).split_at_mut(width);
-        let (m, m_rest) = std::mem::take(&mut moment).split_at_mut(width);
-        (state, out, force, moment) = (s_rest, o_rest, f_rest, m_rest);
-        blocks.push((first, start, s, o, f, m));
+        let (s1, s2) = b.state.split_at_mut(contacts);
+        let (o1, o2) = b.out.split_at_mut(contacts);
+        let (f1, f2) = b.force.split_at_mut(width);
+        let (m1, m2) = b.moment.split_at_mut(width);
+        let low = PassBlock {
+            first: b.first,
+            state: s1,
+            out: o1,
+            force: f1,
+            moment: m1,
+        };
+        let high = PassBlock {
+            first: split,
+            state: s2,
+            out: o2,
+            force: f2,
+            moment: m2,
+        };
+        let (mut events, later) =
+            rayon::join(|| self.run(low, half), || self.run(high, blocks - half));
+        events.extend(later);
+        events
     }
-    blocks
-        .into_par_iter()
-        .flat_map_iter(|(first, start, state, out, force, moment)| {
-            let mut events = Vec::new();
-            for (b, (f, m)) in force.iter_mut().zip(moment.iter_mut()).enumerate() {
-                let i = first + b;
-                for k in adjacency.owned(i) {
-                    let (s, o, event) =
-                        model.update(k, (i, pairs[k].1 as usize), balls, &cur[k], dt);
-                    state[k - start] = s;
-                    out[k - start] = SecondOut {
-                        force: o.force,
-                        moment: o.moment2,
-                    };
-                    *f -= o.force;
-                    *m += o.moment1;
-                    if let Some(e) = event {
-                        events.push((k, e));
-                    }
+
+    fn block(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
+        let start = self.adjacency.owned_from(b.first);
+        let mut events = Vec::new();
+        for (d, (f, m)) in b.force.iter_mut().zip(b.moment.iter_mut()).enumerate() {
+            let i = b.first + d;
+            for k in self.adjacency.owned(i) {
+                let pair = (i, self.pairs[k].1 as usize);
+                let (s, o, event) = self
+                    .model
+                    .update(k, pair, self.balls, &self.cur[k], self.dt);
+                b.state[k - start] = s;
+                b.out[k - start] = SecondOut {
+                    force: o.force,
+                    moment: o.moment2,
+                };
+                *f -= o.force;
+                *m += o.moment1;
+                if let Some(e) = event {
+                    events.push((k, e));
                 }
             }
-            events
-        })
-        .collect()
+        }
+        events
+    }
 }
 
 /// For each ball, the contacts it is side 1 of (a run of the list, which is sorted by pair) and the
