@@ -77,14 +77,15 @@ impl BondParams {
     pub fn install<S: Space>(&self, r1: f64, r2: f64, rng: &mut Rng) -> BondGeometry {
         let rbar = self.radius_multiplier * r1.min(r2);
         let kn = self.modulus / (r1 + r2);
-        BondGeometry::new(
+        BondGeometry {
             rbar,
-            S::bond_section(rbar),
-            (kn, kn / self.stiffness_ratio),
-            self.tensile.draw(rng),
-            self.cohesion.draw(rng),
-            self.friction_angle.tan(),
-        )
+            section: S::bond_section(rbar),
+            kn,
+            ks: kn / self.stiffness_ratio,
+            tensile: self.tensile.draw(rng),
+            cohesion: self.cohesion.draw(rng),
+            tan_friction: self.friction_angle.tan(),
+        }
     }
 }
 
@@ -98,27 +99,6 @@ pub struct BondGeometry {
     pub tensile: f64,
     pub cohesion: f64,
     pub tan_friction: f64,
-    /// What the strength check multiplies by, so that a bond in service takes no division.
-    factors: StressFactors,
-}
-
-/// Section properties as stress per unit load: `1 / A`, `Rbar / I`, `Rbar / J` (zero in 2D, which has no
-/// twist).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct StressFactors {
-    per_area: f64,
-    per_bending: f64,
-    per_twist: f64,
-}
-
-impl StressFactors {
-    fn of(rbar: f64, s: Section) -> Self {
-        StressFactors {
-            per_area: 1.0 / s.area,
-            per_bending: rbar / s.inertia,
-            per_twist: if s.polar > 0.0 { rbar / s.polar } else { 0.0 },
-        }
-    }
 }
 
 /// The bond's force and moment, carried from step to step in the rotating contact frame.
@@ -225,7 +205,28 @@ impl BondGeometry {
             normal: n,
         };
 
-        let failure = self.failure::<S>(&state);
+        let sigma = -normal_force / s.area + bending.norm() * self.rbar / s.inertia;
+        let tau = shear_force.norm() / s.area
+            + if s.polar > 0.0 {
+                twist.abs() * self.rbar / s.polar
+            } else {
+                0.0
+            };
+        let failure = if sigma >= self.tensile {
+            Some(Failure {
+                mode: BreakMode::Tension,
+                sigma,
+                tau,
+            })
+        } else if tau >= self.cohesion + normal_force / s.area * self.tan_friction {
+            Some(Failure {
+                mode: BreakMode::Shear,
+                sigma,
+                tau,
+            })
+        } else {
+            None
+        };
         if failure.is_some() {
             return BondUpdate {
                 state: BondState::default(),
@@ -240,53 +241,6 @@ impl BondGeometry {
             couple: S::about_axis(twist, n) + bending,
             failure: None,
         }
-    }
-
-    pub fn new(
-        rbar: f64,
-        section: Section,
-        (kn, ks): (f64, f64),
-        tensile: f64,
-        cohesion: f64,
-        tan_friction: f64,
-    ) -> Self {
-        BondGeometry {
-            rbar,
-            section,
-            kn,
-            ks,
-            tensile,
-            cohesion,
-            tan_friction,
-            factors: StressFactors::of(rbar, section),
-        }
-    }
-
-    /// The strength check: in tension where `sigma = -F_n/A + |M_b| Rbar/I >= sigma_c`, else in shear where
-    /// `tau = |F_s|/A + |M_t| Rbar/J >= c + (F_n/A) tan(phi)`. Each is tested as `|x| >= room`, squared, so
-    /// that a bond in service (nearly all of them, every step) takes no root; the stresses are worked out
-    /// only for a bond that fails.
-    #[inline(always)]
-    fn failure<S: Space>(&self, b: &BondState<S>) -> Option<Failure> {
-        let f = self.factors;
-        let axial = b.normal_force * f.per_area;
-        let beyond = |length2: f64, per_load: f64, room: f64| {
-            room <= 0.0 || length2 * (per_load * per_load) >= room * room
-        };
-        let tension = beyond(b.bending.norm2(), f.per_bending, self.tensile + axial);
-        let shear_room = self.cohesion + axial * self.tan_friction - b.twist.abs() * f.per_twist;
-        if !tension && !beyond(b.shear_force.norm2(), f.per_area, shear_room) {
-            return None;
-        }
-        Some(Failure {
-            mode: if tension {
-                BreakMode::Tension
-            } else {
-                BreakMode::Shear
-            },
-            sigma: -axial + b.bending.norm() * f.per_bending,
-            tau: b.shear_force.norm() * f.per_area + b.twist.abs() * f.per_twist,
-        })
     }
 
     /// Translational and purely rotational stiffness the bond adds to each ball, for the critical timestep.
@@ -427,31 +381,7 @@ persist!([] Strength { mean, std });
 persist!([] BondParams {
     modulus, stiffness_ratio, radius_multiplier, tensile, cohesion, friction_angle
 });
-/// The stress factors follow from the section, so a checkpoint does not carry them.
-impl crate::checkpoint::Persist for BondGeometry {
-    fn put(&self, out: &mut Vec<u8>) {
-        self.rbar.put(out);
-        self.section.put(out);
-        self.kn.put(out);
-        self.ks.put(out);
-        self.tensile.put(out);
-        self.cohesion.put(out);
-        self.tan_friction.put(out);
-    }
-    fn take(r: &mut crate::checkpoint::Reader) -> Result<Self> {
-        let (rbar, section) = (f64::take(r)?, Section::take(r)?);
-        let (kn, ks) = (f64::take(r)?, f64::take(r)?);
-        let (tensile, cohesion, tan_friction) = (f64::take(r)?, f64::take(r)?, f64::take(r)?);
-        Ok(BondGeometry::new(
-            rbar,
-            section,
-            (kn, ks),
-            tensile,
-            cohesion,
-            tan_friction,
-        ))
-    }
-}
+persist!([] BondGeometry { rbar, section, kn, ks, tensile, cohesion, tan_friction });
 persist!([S: Space] BondState<S> { normal_force, shear_force, twist, bending, normal });
 persist_tag!(BreakMode { Tension = 0, Shear = 1 });
 persist!([S: Space] Bonds<S> { contacts, geometry, intact, params, rng });
