@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use crate::checkpoint::{persist, Persist, Reader};
 use crate::contact::BallView;
 use crate::error::{finite_vector, positive, Error, Result};
+use crate::memory::Held;
 use crate::space::{Space, Vector};
 
 /// Which degrees of freedom ignore forces: a fixed ball keeps the velocity it was given, so fixity with a
@@ -111,6 +112,25 @@ pub struct Balls<S: Space> {
     pub fixity: Vec<Fixity>,
     index: HashMap<u64, usize>,
     next_id: u64,
+}
+
+impl<S: Space> Held for Balls<S> {
+    fn held(&self) -> usize {
+        let vectors = [
+            &self.position,
+            &self.velocity,
+            &self.force,
+            &self.external_force,
+        ];
+        let angular = [&self.spin, &self.moment, &self.external_moment];
+        let scalars = [&self.radius, &self.density, &self.mass, &self.inertia];
+        self.id.held()
+            + vectors.iter().map(|v| v.held()).sum::<usize>()
+            + angular.iter().map(|v| v.held()).sum::<usize>()
+            + scalars.iter().map(|v| v.held()).sum::<usize>()
+            + self.fixity.held()
+            + self.index.held()
+    }
 }
 
 impl<S: Space> Balls<S> {

@@ -14,6 +14,7 @@
 use crate::contact::smooth_joint::{JointParams, SmoothJointState};
 use crate::contact::PairContacts;
 use crate::error::{finite, finite_vector, positive, Error, Result};
+use crate::memory::{nested_held, Held};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
 
@@ -170,6 +171,19 @@ pub struct Joints<S: Space> {
 pub struct Assignment<S: Space> {
     pub joint: u32,
     pub normal: S::V,
+}
+
+/// The planes and what they keep per ball; their contacts are a store of their own (see [`crate::memory`]).
+impl<S: Space> Held for Joints<S> {
+    fn held(&self) -> usize {
+        self.planes.held()
+            + self.params.held()
+            + nested_held(&self.marks)
+            + nested_held(&self.rest_positions)
+            + self.entry_closures.held()
+            + self.stress_sums.held()
+            + self.rng.held()
+    }
 }
 
 impl<S: Space> Joints<S> {

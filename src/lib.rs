@@ -28,6 +28,7 @@ pub mod genesis;
 pub mod grid;
 pub mod joint;
 pub mod lab;
+pub mod memory;
 pub mod micro;
 pub mod rng;
 pub mod space;

@@ -24,6 +24,7 @@ use crate::contact::{
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::grid::{morton_order, near_pairs};
 use crate::joint::{Joint, JointRule, Joints};
+use crate::memory::{Held, Memory, Store};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
 use crate::timestep::ball_critical_dt;
@@ -167,6 +168,18 @@ struct Scratch<S: Space> {
     stiffness: Vec<BallStiffness>,
     /// Density scaling's inertia factors, when this step works them out.
     scale: Vec<f64>,
+}
+
+impl<S: Space> Held for Scratch<S> {
+    fn held(&self) -> usize {
+        self.position.held()
+            + self.velocity.held()
+            + self.spin.held()
+            + self.force.held()
+            + self.moment.held()
+            + self.stiffness.held()
+            + self.scale.held()
+    }
 }
 
 impl<S: Space> Scratch<S> {
@@ -725,6 +738,27 @@ impl<S: Space> World<S> {
             self.critical_dt,
             self.balls.id.get(self.limiting_ball).copied(),
         )
+    }
+
+    /// The heap the world holds, store by store (see [`crate::memory`]).
+    pub fn memory(&self) -> Memory {
+        let store = |records, bytes| Store { records, bytes };
+        let fixed = self.stiffness.as_ref().map_or(0, |f| f.sums.held());
+        Memory {
+            balls: store(
+                self.balls.len(),
+                self.balls.held()
+                    + self.scratch.held()
+                    + fixed
+                    + self.reference.held()
+                    + self.inertia_scale.held(),
+            ),
+            linear: store(self.linear.len(), self.linear.held()),
+            bonds: store(self.bonds.contacts.len(), self.bonds.held()),
+            joint_contacts: store(self.joints.contacts.len(), self.joints.contacts.held()),
+            joints: store(self.joints.planes.len(), self.joints.held()),
+            walls: store(self.wall_contacts.len(), self.wall_contacts.held()),
+        }
     }
 
     pub fn stage_times(&self) -> StageTimes {

@@ -25,9 +25,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, ValueEnum};
+use rockdem::memory::Memory;
 use rockdem::rng::Rng;
 use rockdem::{
-    BallSpec, BondParams, LinearParams, Settings, StageTimes, Strength, Vec3, Wall, World, D3,
+    BallSpec, BondParams, Joint, JointParams, JointRule, LinearParams, Settings, StageTimes,
+    Strength, Vec3, Wall, World, D3,
 };
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -101,6 +103,10 @@ struct Args {
     /// test the same specimen once each, so their results and times compare.
     #[arg(long, value_delimiter = ',', default_value = "off")]
     density_scaling: Vec<String>,
+    /// Bonded scene: cut the block by this many horizontal MSJCM joints under Joint Sides Checking, evenly
+    /// spaced between lattice layers, before the bonds go in (a pair across a joint is the joint's).
+    #[arg(long, default_value_t = 0)]
+    joints: usize,
 }
 
 // ---- scene parameters -------------------------------------------------------------------------------------
@@ -273,7 +279,34 @@ fn fcc_dims(balls: usize) -> (usize, usize) {
     (nx, nz)
 }
 
-fn bonded_scene(balls: usize, seed: u64) -> rockdem::Result<Scene> {
+/// Bonded scene's joints: as stiff per unit area as its bonds, the paper's closure rate B^J = 28.9 1/mm.
+const JOINT_CLOSURE_RATE: f64 = 28.9e3;
+const JOINT_FRICTION: f64 = 0.5;
+
+/// `count` horizontal joints halfway between lattice layers, evenly spaced through the block's `nz` layers.
+fn cut_joints(world: &mut World<D3>, count: usize, nz: usize, h: f64) -> rockdem::Result<()> {
+    let stiffness = BOND_MODULUS / (2.0 * BOND_RADIUS);
+    let params = JointParams::new(
+        stiffness,
+        JOINT_CLOSURE_RATE,
+        stiffness / BOND_KAPPA,
+        JOINT_FRICTION,
+    );
+    world.set_joint_rule(JointRule::Jsc)?;
+    for m in 1..=count {
+        let layer = (m * nz / (count + 1)).clamp(1, nz - 1);
+        let z = (layer as f64 - 0.5) * h;
+        world.add_joint(Joint::new(
+            v3(0.0, 0.0, z),
+            v3(0.0, 0.0, 1.0),
+            None,
+            params,
+        )?)?;
+    }
+    Ok(())
+}
+
+fn bonded_scene(balls: usize, joints: usize, seed: u64) -> rockdem::Result<Scene> {
     let r = BOND_RADIUS;
     let linear = LinearParams::new(BOND_MODULUS, BOND_KAPPA, BONDED_FRICTION);
     let settings = Settings::<D3> {
@@ -288,6 +321,7 @@ fn bonded_scene(balls: usize, seed: u64) -> rockdem::Result<Scene> {
         let x = v3(i as f64 * h, j as f64 * h, k as f64 * h);
         world.add_ball(BallSpec::new(x, r, DENSITY))?;
     }
+    cut_joints(&mut world, joints, nz, h)?;
     let strength = |mean: f64| Strength {
         mean,
         std: BOND_STD_FRACTION * mean,
@@ -335,6 +369,7 @@ fn bonded_scene(balls: usize, seed: u64) -> rockdem::Result<Scene> {
             ("platen_speed_m_s", speed),
             ("block_width_m", width),
             ("block_height_m", height0),
+            ("joints", joints as f64),
         ],
         platens: Some(Platens {
             bottom,
@@ -562,6 +597,7 @@ struct Report {
     balls: usize,
     contacts: usize,
     bonds: usize,
+    joint_contacts: usize,
     breaks: usize,
     steps: u64,
     seconds: f64,
@@ -576,6 +612,8 @@ struct Report {
     platen_stress: Option<(f64, f64)>,
     /// The process's peak resident memory, where the platform reports it.
     peak_rss: Option<u64>,
+    /// What the world holds, store by store, at the end.
+    memory: Memory,
 }
 
 impl Report {
@@ -589,6 +627,7 @@ impl Report {
             balls: w.balls().len(),
             contacts: w.contact_count(),
             bonds: w.bond_count(),
+            joint_contacts: w.joint_contact_count(),
             breaks: w.breaks().len(),
             steps: args.steps,
             seconds: m.seconds,
@@ -612,6 +651,7 @@ impl Report {
                 .as_ref()
                 .map(|p| (p.top_stress(w), p.bottom_stress(w))),
             peak_rss: peak_rss(),
+            memory: w.memory(),
         }
     }
 
@@ -678,6 +718,13 @@ impl Report {
             "bonds              {}  (intact, at the end; {} broke)",
             self.bonds, self.breaks
         );
+        if self.joint_contacts > 0 {
+            let _ = writeln!(
+                o,
+                "joint contacts     {}  (listed smooth-joint pairs, touching or within the skin, at the end)",
+                self.joint_contacts
+            );
+        }
         let _ = writeln!(o, "steps              {}", self.steps);
         let _ = writeln!(o, "wall seconds       {:.3}", self.seconds);
         let _ = writeln!(
@@ -708,6 +755,14 @@ impl Report {
                 "peak memory        {:.1} MiB resident",
                 b as f64 / 1048576.0
             );
+        }
+        let _ = writeln!(
+            o,
+            "memory held        {:.1} MiB: records x bytes each",
+            self.memory.bytes() as f64 / 1048576.0
+        );
+        for (name, s) in self.memory.stores() {
+            let _ = writeln!(o, "  {name:<16} {:>10} x {:.1}", s.records, s.per_record());
         }
         let _ = writeln!(o, "stage times        seconds      % of wall");
         for (name, t) in self
@@ -749,6 +804,7 @@ impl Report {
         let _ = write!(o, ",\"balls\":{}", self.balls);
         let _ = write!(o, ",\"contacts\":{}", self.contacts);
         let _ = write!(o, ",\"bonds\":{}", self.bonds);
+        let _ = write!(o, ",\"joint_contacts\":{}", self.joint_contacts);
         let _ = write!(o, ",\"broken_bonds\":{}", self.breaks);
         let _ = write!(o, ",\"steps\":{}", self.steps);
         let _ = write!(o, ",\"wall_seconds\":{}", num(self.seconds));
@@ -771,6 +827,16 @@ impl Report {
         if let Some(b) = self.peak_rss {
             let _ = write!(o, ",\"peak_rss_bytes\":{b}");
         }
+        o.push_str(",\"memory\":{");
+        for (k, (name, s)) in self.memory.stores().into_iter().enumerate() {
+            let sep = if k == 0 { "" } else { "," };
+            let _ = write!(
+                o,
+                "{sep}\"{name}\":{{\"records\":{},\"bytes\":{}}}",
+                s.records, s.bytes
+            );
+        }
+        o.push('}');
         o.push_str(",\"stages\":{");
         for (k, (name, t)) in self.stage_rows().into_iter().enumerate() {
             let sep = if k == 0 { "" } else { "," };
@@ -854,7 +920,7 @@ fn run(args: &Args) -> rockdem::Result<Report> {
     };
     let mut scene = match args.scene {
         SceneKind::Granular => granular_scene(balls, args.seed)?,
-        SceneKind::Bonded => bonded_scene(balls, args.seed)?,
+        SceneKind::Bonded => bonded_scene(balls, args.joints, args.seed)?,
         SceneKind::S1 => peers::s1_scene(input()?)?,
         SceneKind::S2 => peers::s2_scene(input()?, args.seed)?,
         SceneKind::Ucs | SceneKind::Shear => {

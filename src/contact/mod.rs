@@ -15,6 +15,7 @@ pub mod smooth_joint;
 use rayon::prelude::*;
 
 use crate::ball::Balls;
+use crate::memory::Held;
 use crate::space::{Space, Vector};
 use crate::timestep::{ball_critical_dt, inertia_scale, min_dt};
 
@@ -90,6 +91,12 @@ impl BallStiffness {
 pub struct Buffered<T> {
     pub cur: Vec<T>,
     pub nxt: Vec<T>,
+}
+
+impl<T> Held for Buffered<T> {
+    fn held(&self) -> usize {
+        self.cur.held() + self.nxt.held()
+    }
 }
 
 impl<T: Clone> Buffered<T> {
@@ -291,9 +298,19 @@ pub struct Adjacency {
     incoming: Vec<u32>,
 }
 
+impl Held for Adjacency {
+    fn held(&self) -> usize {
+        self.owned.held() + self.offsets.held() + self.incoming.held()
+    }
+}
+
 impl Adjacency {
-    /// The adjacency of `pairs`, which must be sorted by their first ball.
+    /// The adjacency of `pairs`, which must be sorted by their first ball; none for no pairs, so a scene
+    /// pays nothing per ball for a model it does not use.
     pub fn from_pairs(balls: usize, pairs: &[(u32, u32)]) -> Self {
+        if pairs.is_empty() {
+            return Adjacency::default();
+        }
         debug_assert!(
             pairs.windows(2).all(|w| w[0].0 <= w[1].0),
             "pairs not sorted"
@@ -353,9 +370,15 @@ pub struct PairContacts<St, S: Space> {
     pub adjacency: Adjacency,
 }
 
+impl<St, S: Space> Held for PairContacts<St, S> {
+    fn held(&self) -> usize {
+        self.pairs.held() + self.state.held() + self.out.held() + self.adjacency.held()
+    }
+}
+
 impl<St, S: Space> PairContacts<St, S> {
     /// Whether a list (as a checkpoint gives it) can run over `balls` balls: sorted pairs `i < j` in range,
-    /// every column as long, the adjacency the pairs give (none for a list never built).
+    /// every column as long, the adjacency the pairs give (none for an empty list).
     pub(crate) fn is_consistent(&self, balls: usize) -> bool {
         let n = self.pairs.len();
         let ordered = self
@@ -366,8 +389,7 @@ impl<St, S: Space> PairContacts<St, S> {
             && self.pairs.windows(2).all(|w| w[0] < w[1])
             && self.state.holds(n)
             && self.out.holds(n)
-            && (self.adjacency == Adjacency::from_pairs(balls, &self.pairs)
-                || n == 0 && self.adjacency == Adjacency::default())
+            && self.adjacency == Adjacency::from_pairs(balls, &self.pairs)
     }
 }
 
@@ -461,6 +483,16 @@ pub struct WallContacts<S: Space> {
     pub offsets: Vec<u32>,
 }
 
+impl<S: Space> Held for WallContacts<S> {
+    fn held(&self) -> usize {
+        self.ball.held()
+            + self.wall.held()
+            + self.state.held()
+            + self.out.held()
+            + self.offsets.held()
+    }
+}
+
 impl<S: Space> WallContacts<S> {
     /// A new list over `(ball, wall)` pairs (sorted), keeping the state of the pairs the old list had.
     pub fn rebuilt(&self, balls: usize, pairs: Vec<(u32, u32)>) -> Self {
@@ -479,7 +511,8 @@ impl<S: Space> WallContacts<S> {
                 out.push(ContactOut::default());
             }
         }
-        let mut offsets = vec![0u32; balls + 1];
+        // None without contacts, as for a ball-ball list.
+        let mut offsets = vec![0u32; if pairs.is_empty() { 0 } else { balls + 1 }];
         for &(b, _) in &pairs {
             offsets[b as usize + 1] += 1;
         }

@@ -5,6 +5,7 @@
 
 use super::{BallView, ContactOut, ContactState, PairContacts, PairModel, SecondOut, Stiffness};
 use crate::error::{non_negative, positive, Error, Result};
+use crate::memory::Held;
 use crate::rng::Rng;
 use crate::space::{carry_shear, Section, Space, Vector};
 
@@ -262,6 +263,12 @@ pub struct Bonds<S: Space> {
     pub intact: Vec<bool>,
     pub params: Option<BondParams>,
     pub rng: Option<Rng>,
+}
+
+impl<S: Space> Held for Bonds<S> {
+    fn held(&self) -> usize {
+        self.contacts.held() + self.geometry.held() + self.intact.held()
+    }
 }
 
 impl<S: Space> Bonds<S> {
