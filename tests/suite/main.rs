@@ -30,3 +30,4 @@ mod shaken;
 mod stiff_contacts_stable;
 mod thread_count_determinism;
 mod vtk_output;
+mod walled_box;

@@ -5,44 +5,18 @@
 
 use rockdem::rng::Rng;
 use rockdem::{
-    BallSpec, BondBreak, BondParams, Joint, JointParams, JointRule, LinearParams, Settings, Space,
-    Strength, Vector, Wall, World,
+    BallSpec, BondBreak, BondParams, Joint, JointParams, JointRule, Space, Strength, Vector, World,
 };
 
-pub const R: f64 = 0.01;
-
-pub fn unit<S: Space>(k: usize) -> S::V {
-    S::V::from_fn(|i| if i == k { 1.0 } else { 0.0 })
-}
+use crate::walled_box::{sites, walled_box};
+pub use crate::walled_box::{unit, R};
 
 pub fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
-    let d = S::DIM;
-    let contact = LinearParams::new(1e8, 1.5, 0.5);
-    let settings = Settings::<S> {
-        gravity: unit::<S>(d - 1) * -9.81,
-        linear: contact,
-        ..Default::default()
-    };
-    let mut w = World::new(settings).unwrap();
-    w.set_threads(threads).unwrap();
     let spacing = 2.02 * R;
-    // A floor and side walls; the top is open.
-    for (k, &count) in per_axis.iter().enumerate() {
-        w.add_wall(Wall::new(S::V::zero(), unit::<S>(k), contact).unwrap());
-        if k != d - 1 {
-            let side = count as f64 * spacing;
-            w.add_wall(Wall::new(unit::<S>(k) * side, -unit::<S>(k), contact).unwrap());
-        }
-    }
+    let mut w = walled_box::<S>(per_axis, spacing, threads);
     let mut rng = Rng::new(2024);
-    let count: usize = per_axis.iter().product();
-    for c in 0..count {
-        let mut rest = c;
-        let x = S::V::from_fn(|k| {
-            let i = rest % per_axis[k];
-            rest /= per_axis[k];
-            (i as f64 + 0.5) * spacing + rng.range(-0.005, 0.005) * R
-        });
+    for site in sites(per_axis) {
+        let x = S::V::from_fn(|k| (site[k] as f64 + 0.5) * spacing + rng.range(-0.005, 0.005) * R);
         let mut spec = BallSpec::new(x, rng.range(0.9, 1.04) * R, 2650.0);
         spec.velocity = S::V::from_fn(|_| rng.range(-0.3, 0.3));
         w.add_ball(spec).unwrap();
@@ -63,7 +37,7 @@ pub fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
     };
     w.set_bond_params(bonds, 7).unwrap();
     let installed = w.install_bonds(0.25 * R).unwrap();
-    assert!(installed > count / 2, "only {installed} bonds");
+    assert!(installed > w.balls().len() / 2, "only {installed} bonds");
     w
 }
 
