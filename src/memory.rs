@@ -1,6 +1,7 @@
 //! What a world holds on the heap, store by store: the bytes per ball and per contact of each model, counted
-//! from the arrays themselves (their capacities, since that is what stays resident), so a layout change shows
-//! in the figures without anyone updating a table by hand.
+//! from the arrays themselves, so a layout change shows in the figures without anyone updating a table by
+//! hand. Capacities, not lengths: an upper bound on what is resident, as a large array's unused tail is never
+//! touched and so never mapped in.
 
 use std::collections::HashMap;
 use std::mem::size_of;
