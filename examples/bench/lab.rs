@@ -12,7 +12,7 @@ use rockdem::lab::{direct_shear, uniaxial, CurvePoint, LoadingOptions, ShearOpti
 use rockdem::micro::MicroParams;
 use rockdem::{Error, Space, D2, D3};
 
-use super::{num, Args, SceneKind};
+use super::{num, stage_seconds, Args, SceneKind};
 
 const SHEAR_NORMAL_STRESS: f64 = 1e6;
 
@@ -21,6 +21,9 @@ struct Timed {
     balls: usize,
     genesis_s: f64,
     genesis_steps: u64,
+    /// Genesis's time in each stage of its steps; the rest of its wall time is outside the cycle (growing
+    /// radii, counting floaters, rebuilding after each change).
+    genesis_stages: [(&'static str, f64); 7],
     tests: Vec<Test>,
 }
 
@@ -130,6 +133,7 @@ fn timed<S: Space>(
         balls: specimen.world.balls().len(),
         genesis_s,
         genesis_steps: specimen.report.steps,
+        genesis_stages: stage_seconds(specimen.world.stage_times()),
         tests,
     })
 }
@@ -164,9 +168,14 @@ fn report(args: &Args, micro: &Path, t: &Timed) -> String {
                 )
             })
             .collect();
+        let stages: Vec<String> = t
+            .genesis_stages
+            .iter()
+            .map(|(k, v)| format!("\"{k}\":{}", num(*v)))
+            .collect();
         return format!(
             "{{\"scene\":\"{}\",\"dim\":{},\"threads\":{},\"micro\":\"{}\",\"balls\":{},\"genesis_seconds\":{},\
-             \"genesis_steps\":{},\"tests\":[{}]}}\n",
+             \"genesis_steps\":{},\"genesis_stage_seconds\":{{{}}},\"tests\":[{}]}}\n",
             args.scene.name(),
             args.dim,
             args.threads,
@@ -174,6 +183,7 @@ fn report(args: &Args, micro: &Path, t: &Timed) -> String {
             t.balls,
             num(t.genesis_s),
             t.genesis_steps,
+            stages.join(","),
             tests.join(",")
         );
     }
@@ -187,6 +197,12 @@ fn report(args: &Args, micro: &Path, t: &Timed) -> String {
         t.genesis_s,
         t.genesis_steps,
     );
+    let stages: Vec<String> = t
+        .genesis_stages
+        .iter()
+        .map(|(k, v)| format!("{k} {v:.2}"))
+        .collect();
+    o += &format!("  in its steps [s]: {}\n", stages.join(", "));
     for test in &t.tests {
         o += &format!(
             "test, {}: {:.2} s, {} steps, {:.4e} particle-steps/s\n",

@@ -616,11 +616,23 @@ struct Report {
     memory: Memory,
 }
 
+/// The seven stages of the cycle in seconds, in their order.
+fn stage_seconds(s: StageTimes) -> [(&'static str, f64); 7] {
+    let secs = |d: Duration| d.as_secs_f64();
+    [
+        ("timestep", secs(s.timestep)),
+        ("motion", secs(s.motion)),
+        ("walls", secs(s.walls)),
+        ("detection", secs(s.detection)),
+        ("forces", secs(s.forces)),
+        ("gather", secs(s.gather)),
+        ("servo", secs(s.servo)),
+    ]
+}
+
 impl Report {
     fn new(scene: &Scene, args: &Args, m: Measurement, settling: Option<Settling>) -> Self {
         let w = &scene.world;
-        let s = m.stages;
-        let secs = |d: Duration| d.as_secs_f64();
         Report {
             scene: args.scene,
             threads: args.threads,
@@ -633,15 +645,7 @@ impl Report {
             seconds: m.seconds,
             timestep: w.timestep(),
             critical_timestep: w.critical_timestep().0,
-            stages: [
-                ("timestep", secs(s.timestep)),
-                ("motion", secs(s.motion)),
-                ("walls", secs(s.walls)),
-                ("detection", secs(s.detection)),
-                ("forces", secs(s.forces)),
-                ("gather", secs(s.gather)),
-                ("servo", secs(s.servo)),
-            ],
+            stages: stage_seconds(m.stages),
             params: scene.params.clone(),
             settling,
             samples: m.samples,
