@@ -33,13 +33,13 @@ pub struct Memory {
     pub balls: Store,
     /// Records: listed ball-ball pairs of the linear model, touching or within the skin.
     pub linear: Store,
-    /// Records: parallel bonds, intact or broken (a broken one keeps its slot).
+    /// Records: parallel bonds, intact or broken (a broken one keeps its slot). Also holds the log of breaks.
     pub bonds: Store,
     /// Records: listed smooth-joint contacts.
     pub joint_contacts: Store,
     /// Records: joint planes, each with a side mark and a rest position per ball.
     pub joints: Store,
-    /// Records: listed ball-wall contacts.
+    /// Records: listed ball-wall contacts. Also holds the walls themselves and their copy for undoing a step.
     pub walls: Store,
 }
 
@@ -71,10 +71,18 @@ impl<T> Held for Vec<T> {
     }
 }
 
-/// The slots of the table plus one control byte each, as the standard map lays them out.
+/// The standard map's table: a power of two of buckets, 8/7 of its capacity from 8 buckets up (one more than
+/// it below), each a slot and a control byte, and a group of control bytes more.
 impl<K, V> Held for HashMap<K, V> {
     fn held(&self) -> usize {
-        self.capacity() * (size_of::<(K, V)>() + 1)
+        const GROUP: usize = 16;
+        let capacity = self.capacity();
+        let buckets = match capacity {
+            0 => return 0,
+            c if c < 8 => c + 1,
+            c => (c * 8 / 7).next_power_of_two(),
+        };
+        buckets * (size_of::<(K, V)>() + 1) + GROUP
     }
 }
 

@@ -754,10 +754,16 @@ impl<S: Space> World<S> {
                     + self.inertia_scale.held(),
             ),
             linear: store(self.linear.len(), self.linear.held()),
-            bonds: store(self.bonds.contacts.len(), self.bonds.held()),
+            bonds: store(
+                self.bonds.contacts.len(),
+                self.bonds.held() + self.breaks.held(),
+            ),
             joint_contacts: store(self.joints.contacts.len(), self.joints.contacts.held()),
             joints: store(self.joints.planes.len(), self.joints.held()),
-            walls: store(self.wall_contacts.len(), self.wall_contacts.held()),
+            walls: store(
+                self.wall_contacts.len(),
+                self.wall_contacts.held() + self.walls.held() + self.walls_before.held(),
+            ),
         }
     }
 

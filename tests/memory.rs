@@ -21,7 +21,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rockdem::{
-    BallSpec, BondParams, Joint, JointParams, JointRule, Space, Strength, Vector, World, D2, D3,
+    BallSpec, BondParams, Joint, JointParams, JointRule, Settings, Space, Strength, Vec3, Vector,
+    World, D2, D3,
 };
 
 struct Counting;
@@ -89,11 +90,26 @@ fn block<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
 
 /// A 6 x 6 x 6 block: linear contacts and walls only, then bonded and cut.
 fn stores_hold_what_the_scene_uses() {
+    let none = rockdem::memory::Store::default();
+    // Two touching balls and nothing else: no wall store either.
+    let mut pair = World::<D3>::new(Settings::default()).unwrap();
+    for x in [0.0, 2.0 * R] {
+        pair.add_ball(BallSpec::new(Vec3([x, 0.0, 0.0]), R, 2650.0))
+            .unwrap();
+    }
+    pair.cycle(1).unwrap();
+    let m = pair.memory();
+    assert_eq!(
+        (m.bonds, m.joint_contacts, m.joints, m.walls),
+        (none, none, none, none),
+        "{m:?}"
+    );
+    assert_eq!(m.linear.records, 1, "{m:?}");
+
     let per_axis = [6, 6, 6];
     let mut w = touching_block::<D3>(&per_axis, 1);
     w.cycle(1).unwrap();
     let m = w.memory();
-    let none = rockdem::memory::Store::default();
     assert_eq!(
         (m.bonds, m.joint_contacts, m.joints),
         (none, none, none),

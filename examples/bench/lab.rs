@@ -21,8 +21,9 @@ struct Timed {
     balls: usize,
     genesis_s: f64,
     genesis_steps: u64,
-    /// Genesis's time in each stage of its steps; the rest of its wall time is outside the cycle (growing
-    /// radii, counting floaters, rebuilding after each change).
+    /// Genesis's time in each stage of the steps of the packing it kept (a packing compacted by friction
+    /// also threw rounds away); the rest of its wall time is outside the cycle (growing radii, counting
+    /// floaters).
     genesis_stages: [(&'static str, f64); 7],
     tests: Vec<Test>,
 }

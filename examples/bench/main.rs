@@ -292,9 +292,15 @@ fn cut_joints(world: &mut World<D3>, count: usize, nz: usize, h: f64) -> rockdem
         stiffness / BOND_KAPPA,
         JOINT_FRICTION,
     );
+    if count >= nz {
+        return Err(rockdem::Error::invalid(
+            "joints",
+            format!("{count} joints do not fit between the block's {nz} layers"),
+        ));
+    }
     world.set_joint_rule(JointRule::Jsc)?;
     for m in 1..=count {
-        let layer = (m * nz / (count + 1)).clamp(1, nz - 1);
+        let layer = m * nz / (count + 1);
         let z = (layer as f64 - 0.5) * h;
         world.add_joint(Joint::new(
             v3(0.0, 0.0, z),
@@ -922,6 +928,12 @@ fn run(args: &Args) -> rockdem::Result<Report> {
             .as_deref()
             .ok_or_else(|| rockdem::Error::invalid("input", "this scene reads --input FILE"))
     };
+    if args.joints > 0 && args.scene != SceneKind::Bonded {
+        return Err(rockdem::Error::invalid(
+            "joints",
+            "only the bonded scene is cut by joints",
+        ));
+    }
     let mut scene = match args.scene {
         SceneKind::Granular => granular_scene(balls, args.seed)?,
         SceneKind::Bonded => bonded_scene(balls, args.joints, args.seed)?,
