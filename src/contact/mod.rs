@@ -446,6 +446,7 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
     /// What the gather reads of this list in the running step.
     pub fn outputs(&self) -> Outputs<'_, S> {
         Outputs {
+            pairs: &self.pairs,
             adjacency: &self.adjacency,
             out: &self.out.nxt,
         }
@@ -735,6 +736,7 @@ impl<S: Space> BallView<'_, S> {
 /// The outputs of one ball-ball list as the gather reads them.
 #[derive(Clone, Copy)]
 pub struct Outputs<'a, S: Space> {
+    pairs: &'a [(u32, u32)],
     adjacency: &'a Adjacency,
     out: &'a [SecondOut<S>],
 }
@@ -752,14 +754,27 @@ pub struct BallSums<'a, S: Space> {
 }
 
 /// Adds to each ball's sums (which hold what the passes gave it as side 1) what its contacts as side 2 of
-/// every ball-ball list (in the order given) and then its wall contacts put on it, each ball reading its own
-/// contacts in a fixed order (no shared accumulation, so the sums do not depend on the thread count). Returns
-/// the first ball whose force or moment is not finite.
+/// every ball-ball list (in the order given) and then its wall contacts put on it. Returns the first ball
+/// whose force or moment is not finite.
+///
+/// On one thread the lists are read straight through, each share added to its ball, so the outputs stream
+/// from memory and only the sums, a few bytes a ball, are read back at random; on more, each ball reads its
+/// own shares through the adjacency, so no two threads add to one ball. Either way a ball adds its shares
+/// list by list in contact order: the sums have the same bits for any thread count.
 pub fn gather<S: Space>(
     lists: &[Outputs<S>],
     walls: &WallContacts<S>,
     sums: BallSums<S>,
 ) -> Option<usize> {
+    let streamed = rayon::current_num_threads() == 1;
+    if streamed {
+        for list in lists {
+            for (&(_, j), o) in list.pairs.iter().zip(list.out) {
+                sums.force[j as usize] += o.force;
+                sums.moment[j as usize] += o.moment;
+            }
+        }
+    }
     sums.force
         .par_iter_mut()
         .zip(sums.moment.par_iter_mut())
@@ -767,11 +782,13 @@ pub fn gather<S: Space>(
         .with_min_len(GRAIN)
         .filter_map(|(i, (force, moment))| {
             let (mut f, mut m) = (*force, *moment);
-            for list in lists {
-                for &k in list.adjacency.incoming(i) {
-                    let o = &list.out[k as usize];
-                    f += o.force;
-                    m += o.moment;
+            if !streamed {
+                for list in lists {
+                    for &k in list.adjacency.incoming(i) {
+                        let o = &list.out[k as usize];
+                        f += o.force;
+                        m += o.moment;
+                    }
                 }
             }
             for k in walls.of(i) {
