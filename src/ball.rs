@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use crate::checkpoint::{persist, Persist, Reader};
 use crate::contact::BallView;
 use crate::error::{finite_vector, positive, Error, Result};
-use crate::memory::Held;
+use crate::memory::held;
 use crate::space::{Space, Vector};
 
 /// Which degrees of freedom ignore forces: a fixed ball keeps the velocity it was given, so fixity with a
@@ -114,24 +114,10 @@ pub struct Balls<S: Space> {
     next_id: u64,
 }
 
-impl<S: Space> Held for Balls<S> {
-    fn held(&self) -> usize {
-        let vectors = [
-            &self.position,
-            &self.velocity,
-            &self.force,
-            &self.external_force,
-        ];
-        let angular = [&self.spin, &self.moment, &self.external_moment];
-        let scalars = [&self.radius, &self.density, &self.mass, &self.inertia];
-        self.id.held()
-            + vectors.iter().map(|v| v.held()).sum::<usize>()
-            + angular.iter().map(|v| v.held()).sum::<usize>()
-            + scalars.iter().map(|v| v.held()).sum::<usize>()
-            + self.fixity.held()
-            + self.index.held()
-    }
-}
+held!([S: Space] Balls<S> {
+    id, position, velocity, spin, force, moment, external_force, external_moment, radius, density, mass,
+    inertia, fixity, index
+});
 
 impl<S: Space> Balls<S> {
     pub fn len(&self) -> usize {

@@ -86,6 +86,18 @@ impl<K, V> Held for HashMap<K, V> {
     }
 }
 
+/// A field-by-field [`Held`] for a struct: `held!([generics] Type { field, ... })`, the sum of its fields'.
+macro_rules! held {
+    ([$($g:tt)*] $ty:ty { $($field:ident),* $(,)? }) => {
+        impl<$($g)*> $crate::memory::Held for $ty {
+            fn held(&self) -> usize {
+                0 $(+ $crate::memory::Held::held(&self.$field))*
+            }
+        }
+    };
+}
+pub(crate) use held;
+
 /// A list of vectors: the list's slots and every vector's own.
 pub(crate) fn nested_held<T>(v: &Vec<Vec<T>>) -> usize {
     v.held() + v.iter().map(Held::held).sum::<usize>()

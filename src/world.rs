@@ -24,7 +24,7 @@ use crate::contact::{
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::grid::{morton_order, near_pairs};
 use crate::joint::{Joint, JointRule, Joints};
-use crate::memory::{Held, Memory, Store};
+use crate::memory::{held, Held, Memory, Store};
 use crate::rng::Rng;
 use crate::space::{Space, Vector};
 use crate::timestep::ball_critical_dt;
@@ -170,17 +170,7 @@ struct Scratch<S: Space> {
     scale: Vec<f64>,
 }
 
-impl<S: Space> Held for Scratch<S> {
-    fn held(&self) -> usize {
-        self.position.held()
-            + self.velocity.held()
-            + self.spin.held()
-            + self.force.held()
-            + self.moment.held()
-            + self.stiffness.held()
-            + self.scale.held()
-    }
-}
+held!([S: Space] Scratch<S> { position, velocity, spin, force, moment, stiffness, scale });
 
 impl<S: Space> Scratch<S> {
     fn resize(&mut self, n: usize) {

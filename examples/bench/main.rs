@@ -285,6 +285,12 @@ const JOINT_FRICTION: f64 = 0.5;
 
 /// `count` horizontal joints halfway between lattice layers, evenly spaced through the block's `nz` layers.
 fn cut_joints(world: &mut World<D3>, count: usize, nz: usize, h: f64) -> rockdem::Result<()> {
+    if count >= nz {
+        return Err(rockdem::Error::invalid(
+            "joints",
+            format!("{count} joints do not fit between the block's {nz} layers"),
+        ));
+    }
     let stiffness = BOND_MODULUS / (2.0 * BOND_RADIUS);
     let params = JointParams::new(
         stiffness,
@@ -292,12 +298,6 @@ fn cut_joints(world: &mut World<D3>, count: usize, nz: usize, h: f64) -> rockdem
         stiffness / BOND_KAPPA,
         JOINT_FRICTION,
     );
-    if count >= nz {
-        return Err(rockdem::Error::invalid(
-            "joints",
-            format!("{count} joints do not fit between the block's {nz} layers"),
-        ));
-    }
     world.set_joint_rule(JointRule::Jsc)?;
     for m in 1..=count {
         let layer = m * nz / (count + 1);

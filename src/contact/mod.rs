@@ -15,7 +15,7 @@ pub mod smooth_joint;
 use rayon::prelude::*;
 
 use crate::ball::Balls;
-use crate::memory::Held;
+use crate::memory::held;
 use crate::space::{Space, Vector};
 use crate::timestep::{ball_critical_dt, inertia_scale, min_dt};
 
@@ -93,11 +93,7 @@ pub struct Buffered<T> {
     pub nxt: Vec<T>,
 }
 
-impl<T> Held for Buffered<T> {
-    fn held(&self) -> usize {
-        self.cur.held() + self.nxt.held()
-    }
-}
+held!([T] Buffered<T> { cur, nxt });
 
 impl<T: Clone> Buffered<T> {
     fn new(cur: Vec<T>) -> Self {
@@ -298,11 +294,7 @@ pub struct Adjacency {
     incoming: Vec<u32>,
 }
 
-impl Held for Adjacency {
-    fn held(&self) -> usize {
-        self.owned.held() + self.offsets.held() + self.incoming.held()
-    }
-}
+held!([] Adjacency { owned, offsets, incoming });
 
 impl Adjacency {
     /// The adjacency of `pairs`, which must be sorted by their first ball; none for no pairs, so a scene
@@ -370,11 +362,7 @@ pub struct PairContacts<St, S: Space> {
     pub adjacency: Adjacency,
 }
 
-impl<St, S: Space> Held for PairContacts<St, S> {
-    fn held(&self) -> usize {
-        self.pairs.held() + self.state.held() + self.out.held() + self.adjacency.held()
-    }
-}
+held!([St, S: Space] PairContacts<St, S> { pairs, state, out, adjacency });
 
 impl<St, S: Space> PairContacts<St, S> {
     /// Whether a list (as a checkpoint gives it) can run over `balls` balls: sorted pairs `i < j` in range,
@@ -484,15 +472,7 @@ pub struct WallContacts<S: Space> {
     pub offsets: Vec<u32>,
 }
 
-impl<S: Space> Held for WallContacts<S> {
-    fn held(&self) -> usize {
-        self.ball.held()
-            + self.wall.held()
-            + self.state.held()
-            + self.out.held()
-            + self.offsets.held()
-    }
-}
+held!([S: Space] WallContacts<S> { ball, wall, state, out, offsets });
 
 impl<S: Space> WallContacts<S> {
     /// A new list over `(ball, wall)` pairs (sorted), keeping the state of the pairs the old list had.
@@ -739,12 +719,6 @@ pub struct Outputs<'a, S: Space> {
     pairs: &'a [(u32, u32)],
     adjacency: &'a Adjacency,
     out: &'a [SecondOut<S>],
-}
-
-impl<S: Space> Outputs<'_, S> {
-    pub fn is_empty(&self) -> bool {
-        self.out.is_empty()
-    }
 }
 
 /// Per-ball sums the gather writes.

@@ -5,7 +5,7 @@
 
 use super::{BallView, ContactOut, ContactState, PairContacts, PairModel, SecondOut, Stiffness};
 use crate::error::{non_negative, positive, Error, Result};
-use crate::memory::Held;
+use crate::memory::held;
 use crate::rng::Rng;
 use crate::space::{carry_shear, Section, Space, Vector};
 
@@ -265,11 +265,7 @@ pub struct Bonds<S: Space> {
     pub rng: Option<Rng>,
 }
 
-impl<S: Space> Held for Bonds<S> {
-    fn held(&self) -> usize {
-        self.contacts.held() + self.geometry.held() + self.intact.held()
-    }
-}
+held!([S: Space] Bonds<S> { contacts, geometry, intact });
 
 impl<S: Space> Bonds<S> {
     /// Bonds balls `i < j`; call [`PairContacts::index`] on the contacts once all are added.
