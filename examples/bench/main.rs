@@ -620,6 +620,23 @@ struct Report {
     peak_rss: Option<u64>,
     /// What the world holds, store by store, at the end.
     memory: Memory,
+    /// A hash of the balls' positions, velocities and spins at the end, bit for bit: two builds that claim
+    /// the same results must print the same.
+    digest: u64,
+}
+
+/// FNV-1a over the bits of every ball's position, velocity and spin, in ball order.
+fn state_digest(w: &World<D3>) -> u64 {
+    let b = w.balls();
+    let words = (0..b.len()).flat_map(|i| {
+        let (x, v, s) = (b.position[i], b.velocity[i], b.spin[i]);
+        (0..3).flat_map(move |k| [x.0[k], v.0[k], s.0[k]])
+    });
+    words.fold(0xcbf2_9ce4_8422_2325, |h, x: f64| {
+        x.to_bits().to_le_bytes().iter().fold(h, |h, &byte| {
+            (h ^ byte as u64).wrapping_mul(0x0100_0000_01b3)
+        })
+    })
 }
 
 /// The seven stages of the cycle in seconds, in their order.
@@ -662,6 +679,7 @@ impl Report {
                 .map(|p| (p.top_stress(w), p.bottom_stress(w))),
             peak_rss: peak_rss(),
             memory: w.memory(),
+            digest: state_digest(w),
         }
     }
 
@@ -766,6 +784,7 @@ impl Report {
                 b as f64 / 1048576.0
             );
         }
+        let _ = writeln!(o, "state digest       {:016x}", self.digest);
         let _ = writeln!(
             o,
             "memory held        {:.1} MiB: records x bytes each",
@@ -837,6 +856,7 @@ impl Report {
         if let Some(b) = self.peak_rss {
             let _ = write!(o, ",\"peak_rss_bytes\":{b}");
         }
+        let _ = write!(o, ",\"state_digest\":\"{:016x}\"", self.digest);
         o.push_str(",\"memory\":{");
         for (k, (name, s)) in self.memory.stores().into_iter().enumerate() {
             let sep = if k == 0 { "" } else { "," };
