@@ -8,14 +8,15 @@
 #              the virtual tests (3D and 2D UCS of calib/examples/table2.toml) on both builds
 # --skip-peers run only ours (the peers need: apt-get install -y lammps liggghts yade openmpi-bin)
 # --all-peers  also LIGGGHTS and YADE on S1 (the goals compare S1 with LAMMPS, S2 with YADE and LAMMPS)
-# --repeat N   run each throughput measurement N times and keep the median (default 1)
+# --repeat N   run each throughput measurement N times and keep the median (default 3: on these machines one
+#              run of the same binary varies by 10-20% within minutes)
 #
 # Needs ../shared/bench (the shared scenes and the peers' scripts) beside the repository, or BENCH_SHARED set.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 shared=${BENCH_SHARED:-$here/../shared/bench}
 base=0dafe93
-peers=1 tests=1 repeat=1 all=0
+peers=1 tests=1 repeat=3 all=0
 while [ $# -gt 0 ]; do
   case $1 in
     --base) base=$2; shift 2 ;;
