@@ -6,13 +6,13 @@
 //! shear force and the second ball's share, the last two double-buffered), and bonds and a joint cost only
 //! once they are there.
 //!
-//! Once the neighbour lists are built, steps that neither rebuild them nor break a bond allocate nothing, on
-//! one thread and on two: the passes split their work without a list of blocks, the gather reads the lists
-//! from an array, the walls' copy for undoing a failed step is kept from step to step. The scene has every kind of contact a step works on: a block of touching balls on a floor between side
-//! walls, under gravity, bonded, cut at mid-height by an MSJCM joint under Joint Sides Checking. Its bonds
-//! are far stronger than its weight can load them and it settles by much less than the skin, so neither a
-//! break nor a rebuild excuses an allocation. More balls than two grains of the parallel loops (512), so the
-//! loops really split.
+//! Once the neighbour lists are built, steps that neither rebuild them nor break a bond allocate nothing, on one
+//! thread and on two: the passes split their work without a list of blocks, the gather reads the lists from an
+//! array, the walls' copy for undoing a failed step is kept from step to step. The scene has every kind of
+//! contact a step works on: a block of touching balls on a floor between side walls, under gravity, bonded, cut
+//! at mid-height by an MSJCM joint under Joint Sides Checking. Its bonds are far stronger than its weight can
+//! load them and it settles by much less than the skin, so neither a break nor a rebuild excuses an allocation.
+//! More balls than two grains of the parallel loops (512), so the loops really split.
 //!
 //! A test binary of its own: it counts every allocation of the process, which other tests running beside it
 //! would spoil.
@@ -48,7 +48,8 @@ static COUNTING: Counting = Counting;
 
 #[path = "suite/walled_box.rs"]
 mod walled_box;
-use walled_box::{sites, unit, walled_box, R};
+use rockdem::space::unit;
+use walled_box::{sites, walled_box, R};
 
 /// Touching balls on a floor between side walls, under gravity, on linear contacts.
 fn touching_block<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
@@ -74,10 +75,10 @@ fn bond_and_cut<S: Space>(w: &mut World<S>, per_axis: &[usize]) {
     };
     w.set_bond_params(bonds, 7).unwrap();
     w.install_bonds(0.01 * R).unwrap();
-    let mid = unit::<S>(d - 1) * (per_axis[d - 1] as f64 * R);
+    let mid = unit::<S::V>(d - 1) * (per_axis[d - 1] as f64 * R);
     w.set_joint_rule(JointRule::Jsc).unwrap();
     let joint = JointParams::new(1e9, 31e3, 4e8, 0.5);
-    w.add_joint(Joint::new(mid, unit::<S>(d - 1), None, joint).unwrap())
+    w.add_joint(Joint::new(mid, unit::<S::V>(d - 1), None, joint).unwrap())
         .unwrap();
 }
 

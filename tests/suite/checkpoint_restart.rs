@@ -6,7 +6,8 @@
 
 use rockdem::{LinearParams, Space, Vector, Wall, World, D2, D3};
 
-use crate::shaken::{assert_identical, jointed_scene, unit, R};
+use crate::shaken::{assert_identical, jointed_scene, R};
+use rockdem::space::unit;
 
 const STEPS: u64 = 600;
 const SAVE_AT: u64 = 250;
@@ -18,8 +19,8 @@ fn scene<S: Space>(per_axis: &[usize]) -> World<S> {
     let d = S::DIM;
     let top = per_axis[d - 1] as f64 * 2.02 * R + 0.2 * R;
     let lid = Wall::new(
-        unit::<S>(d - 1) * top,
-        -unit::<S>(d - 1),
+        unit::<S::V>(d - 1) * top,
+        -unit::<S::V>(d - 1),
         LinearParams::new(1e8, 1.5, 0.5),
     )
     .unwrap();

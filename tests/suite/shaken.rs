@@ -8,8 +8,9 @@ use rockdem::{
     BallSpec, BondBreak, BondParams, Joint, JointParams, JointRule, Space, Strength, Vector, World,
 };
 
+pub use crate::walled_box::R;
 use crate::walled_box::{sites, walled_box};
-pub use crate::walled_box::{unit, R};
+use rockdem::space::unit;
 
 pub fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
     let spacing = 2.02 * R;
@@ -46,10 +47,10 @@ pub fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
 pub fn jointed_scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
     let mut w = scene::<S>(per_axis, threads);
     let d = S::DIM;
-    let mid = unit::<S>(d - 1) * (0.5 * per_axis[d - 1] as f64 * 2.02 * R);
+    let mid = unit::<S::V>(d - 1) * (0.5 * per_axis[d - 1] as f64 * 2.02 * R);
     w.set_joint_rule(JointRule::Jsc).unwrap();
     let params = JointParams::new(1e9, 31e3, 4e8, 0.5);
-    w.add_joint(Joint::new(mid, unit::<S>(d - 1), None, params).unwrap())
+    w.add_joint(Joint::new(mid, unit::<S::V>(d - 1), None, params).unwrap())
         .unwrap();
     w
 }

@@ -1,29 +1,26 @@
 //! The box the shaken scene (`shaken.rs`) and the memory test (`tests/memory.rs`) fill with balls: linear
 //! contacts under gravity, a floor and side walls `spacing` times each axis's lattice count apart, the top open.
 
+use rockdem::space::unit;
 use rockdem::{LinearParams, Settings, Space, Vector, Wall, World};
 
 pub const R: f64 = 0.01;
-
-pub fn unit<S: Space>(k: usize) -> S::V {
-    S::V::from_fn(|i| if i == k { 1.0 } else { 0.0 })
-}
 
 pub fn walled_box<S: Space>(per_axis: &[usize], spacing: f64, threads: usize) -> World<S> {
     let d = S::DIM;
     let contact = LinearParams::new(1e8, 1.5, 0.5);
     let settings = Settings::<S> {
-        gravity: unit::<S>(d - 1) * -9.81,
+        gravity: unit::<S::V>(d - 1) * -9.81,
         linear: contact,
         ..Default::default()
     };
     let mut w = World::new(settings).unwrap();
     w.set_threads(threads).unwrap();
     for (k, &count) in per_axis.iter().enumerate() {
-        w.add_wall(Wall::new(S::V::zero(), unit::<S>(k), contact).unwrap());
+        w.add_wall(Wall::new(S::V::zero(), unit::<S::V>(k), contact).unwrap());
         if k != d - 1 {
             let side = count as f64 * spacing;
-            w.add_wall(Wall::new(unit::<S>(k) * side, -unit::<S>(k), contact).unwrap());
+            w.add_wall(Wall::new(unit::<S::V>(k) * side, -unit::<S::V>(k), contact).unwrap());
         }
     }
     w
