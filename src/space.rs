@@ -274,12 +274,29 @@ pub fn unit<V: Vector>(k: usize) -> V {
     V::from_fn(|c| if c == k { 1.0 } else { 0.0 })
 }
 
-/// Carries a stored shear vector from the old contact plane (normal `n_old`) into the new one (normal `n`),
-/// including the rigid spin `spin_dt` about the normal, then restores its length (PFC's "rotate with the
-/// contact plane"; the projection keeps it in the plane, the rescale keeps rounding from shrinking it).
+/// Carries a stored shear vector into the contact plane of normal `n` after the plane and its contact turned
+/// by the small rotation `turn` in the step (the old normal's turn onto `n` and the rigid spin about it), then
+/// restores its length (PFC's "rotate with the contact plane"; the projection keeps it in the plane, the
+/// rescale keeps rounding from shrinking it).
 #[inline(always)]
-pub fn carry_shear<S: Space>(fs: S::V, n_old: S::V, n: S::V, spin_dt: S::A) -> S::V {
-    into_plane::<S>(fs, fs + S::spin_cross(S::cross(n_old, n), fs), n, spin_dt)
+pub fn carry_shear<S: Space>(fs: S::V, n: S::V, turn: S::A) -> S::V {
+    let len2 = fs.norm2();
+    if len2 == 0.0 {
+        return fs;
+    }
+    let mut f = fs + S::spin_cross(turn, fs);
+    f -= n * f.dot(n);
+    // The turn in one step is tiny, so the squared length changes by a tiny `delta`; then the rescale
+    // `(1 + delta)^(-1/2)` is its series to second order (the third-order term is below 3e-16). That keeps
+    // the division and the root, which every sticking contact would wait on, off the chain after the carry.
+    let delta = f.norm2() * (1.0 / len2) - 1.0;
+    if delta.abs() < 1e-5 {
+        f * (1.0 + delta * (-0.5 + 0.375 * delta))
+    } else if delta > -1.0 {
+        f * (1.0 + delta).sqrt().recip()
+    } else {
+        f
+    }
 }
 
 /// [`carry_shear`] without the old normal: the vector is projected into the new plane and its length
@@ -287,27 +304,7 @@ pub fn carry_shear<S: Space>(fs: S::V, n_old: S::V, n: S::V, spin_dt: S::A) -> S
 /// one step, which is what the rotation by `n_old x n` does too; in 2D the two agree exactly.
 #[inline(always)]
 pub fn project_shear<S: Space>(fs: S::V, n: S::V, spin_dt: S::A) -> S::V {
-    into_plane::<S>(fs, fs, n, spin_dt)
-}
-
-/// `turned` (the stored `fs` after any turn of the plane) twisted by the spin about `n`, projected into the
-/// plane normal to `n`, with the length of `fs`.
-#[inline(always)]
-fn into_plane<S: Space>(fs: S::V, turned: S::V, n: S::V, spin_dt: S::A) -> S::V {
-    let len2 = fs.norm2();
-    if len2 == 0.0 {
-        return fs;
-    }
-    let mut f = turned;
-    f += S::spin_cross(S::twist(spin_dt, n), f);
-    f -= n * f.dot(n);
-    let new_len2 = f.norm2();
-    if new_len2 > 0.0 {
-        // One root of the ratio instead of two lengths: this runs for every sticking contact in every step.
-        f * (len2 / new_len2).sqrt()
-    } else {
-        f
-    }
+    carry_shear::<S>(fs, n, S::twist(spin_dt, n))
 }
 
 macro_rules! persist_vector {
@@ -335,7 +332,7 @@ mod tests {
         let n_old = Vec2([1.0, 0.0]);
         let a: f64 = 0.01;
         let n = Vec2([a.cos(), a.sin()]);
-        let f = carry_shear::<D2>(Vec2([0.0, 2.0]), n_old, n, 0.0);
+        let f = carry_shear::<D2>(Vec2([0.0, 2.0]), n, D2::cross(n_old, n));
         assert!((f.norm() - 2.0).abs() < 1e-12);
         assert!(f.dot(n).abs() < 1e-12);
         assert!(f.0[1] > 0.0);
@@ -350,7 +347,7 @@ mod tests {
         let (n_old, n) = (Vec2([1.0, 0.0]), Vec2([a.cos(), a.sin()]));
         let f = Vec2([0.0, 2.0]);
         let (rotated, projected) = (
-            carry_shear::<D2>(f, n_old, n, 0.0),
+            carry_shear::<D2>(f, n, D2::cross(n_old, n)),
             project_shear::<D2>(f, n, 0.0),
         );
         assert!((rotated - projected).norm() < 1e-15 * 2.0);
@@ -360,7 +357,7 @@ mod tests {
         let n = n_old * a.cos() + D3::cross(axis, n_old) * a.sin();
         let f = Vec3([3.0, 0.0, 0.0]);
         let (rotated, projected) = (
-            carry_shear::<D3>(f, n_old, n, Vec3::zero()),
+            carry_shear::<D3>(f, n, D3::cross(n_old, n)),
             project_shear::<D3>(f, n, Vec3::zero()),
         );
         assert!((projected.norm() - 3.0).abs() < 1e-12 && projected.dot(n).abs() < 1e-12);

@@ -2,7 +2,7 @@
 //! friction, optional normal and shear dashpots. Stiffnesses come from the deformability method,
 //! `k_n = E* A / L`, `k_s = k_n / kappa*`.
 
-use super::{BallView, ContactOut, ContactState, PairModel, Stiffness};
+use super::{BallView, Centres, ContactOut, ContactState, PairModel, Stiffness};
 use crate::error::{non_negative, positive, Result};
 use crate::space::{project_shear, Space, Vector};
 
@@ -238,6 +238,10 @@ impl<S: Space> PairModel<S> for LinearPairs {
     type State = LinearState<S>;
     type Event = TooDeep;
     const DYNAMIC_STIFFNESS: bool = false;
+    // A third of the listed pairs are apart and take no root: working one out ahead would cost them one.
+    type Ahead = ();
+
+    fn ahead(&self, _pair: (u32, u32), _balls: &BallView<S>) {}
 
     #[inline(always)]
     fn update(
@@ -245,6 +249,7 @@ impl<S: Space> PairModel<S> for LinearPairs {
         _k: usize,
         (i, j): (usize, usize),
         balls: &BallView<S>,
+        _ahead: (),
         old: &LinearState<S>,
         dt: f64,
     ) -> (LinearState<S>, ContactOut<S>, Option<TooDeep>) {
@@ -256,7 +261,7 @@ impl<S: Space> PairModel<S> for LinearPairs {
             // The same pairs as `dist >= reach`, but for one at exactly `reach`, whose law gives no force.
             return (LinearState::default(), ContactOut::default(), None);
         }
-        let m = balls.pair_along(i, j, d, dist2.sqrt());
+        let m = balls.motion(i, j, Centres::along(d, dist2));
         let kin = Kinematics::<S> {
             normal: m.normal,
             gap: m.gap,

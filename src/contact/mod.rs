@@ -43,7 +43,17 @@ impl<S: Space> ContactOut<S> {
         }
     }
 
-    /// `force` on side 2 acting at `point`, with a pure `couple` on side 2 (bonds), between balls at `x1`, `x2`.
+    /// With a pure `couple` on side 2 (a bond's) besides the force.
+    #[inline(always)]
+    pub fn coupled(self, couple: S::A) -> Self {
+        ContactOut {
+            moment1: self.moment1 + -couple,
+            moment2: self.moment2 + couple,
+            ..self
+        }
+    }
+
+    /// `force` on side 2 acting at `point`, with a pure `couple` on side 2, between balls at `x1`, `x2`.
     #[inline(always)]
     pub fn at(force: S::V, point: S::V, couple: S::A, x1: S::V, x2: S::V) -> Self {
         ContactOut {
@@ -146,11 +156,17 @@ pub trait PairModel<S: Space>: Sync {
     /// static model's stiffness is summed once per neighbour-list build (and after a bond breaks), not in
     /// every step.
     const DYNAMIC_STIFFNESS: bool;
+    /// What the pass works out for the next contact while this one is updated: a contact's update is one
+    /// long chain of dependent operations, and the next one's first links (a root and a division, say) then
+    /// overlap it instead of stalling at its start. `()` for a model that wants none.
+    type Ahead: Copy + Default;
+    fn ahead(&self, pair: (u32, u32), balls: &BallView<S>) -> Self::Ahead;
     fn update(
         &self,
         k: usize,
         pair: (usize, usize),
         balls: &BallView<S>,
+        ahead: Self::Ahead,
         old: &Self::State,
         dt: f64,
     ) -> (Self::State, ContactOut<S>, Option<Self::Event>);
@@ -259,14 +275,22 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
 
     fn block(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
         let start = self.adjacency.owned_from(b.first);
+        // Past the block's last contact this works out the next block's first, unused; past the list, none.
+        let ahead_of = |k: usize| {
+            self.pairs
+                .get(k)
+                .map_or_else(M::Ahead::default, |&p| self.model.ahead(p, self.balls))
+        };
+        let mut next = ahead_of(start);
         let mut events = Vec::new();
         for (d, (f, m)) in b.force.iter_mut().zip(b.moment.iter_mut()).enumerate() {
             let i = b.first + d;
             for k in self.adjacency.owned(i) {
                 let pair = (i, self.pairs[k].1 as usize);
-                let (s, o, event) = self
-                    .model
-                    .update(k, pair, self.balls, &self.cur[k], self.dt);
+                let ahead = std::mem::replace(&mut next, ahead_of(k + 1));
+                let (s, o, event) =
+                    self.model
+                        .update(k, pair, self.balls, ahead, &self.cur[k], self.dt);
                 b.state[k - start] = s;
                 b.out[k - start] = SecondOut {
                     force: o.force,
@@ -674,23 +698,45 @@ pub struct BallView<'a, S: Space> {
     pub mass: &'a [f64],
 }
 
-impl<S: Space> BallView<'_, S> {
-    #[inline(always)]
-    pub fn pair(&self, i: usize, j: usize) -> PairMotion<S> {
-        let d = self.position[j] - self.position[i];
-        self.pair_along(i, j, d, d.norm())
-    }
+/// The line of centres of a pair: its length and its direction from ball 1 to ball 2.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Centres<S: Space> {
+    pub dist: f64,
+    pub normal: S::V,
+}
 
-    /// [`BallView::pair`] with the centre-to-centre vector `d` and its length already known.
+impl<S: Space> Centres<S> {
+    /// From the centre-to-centre vector `d` and its squared length.
     #[inline(always)]
-    pub fn pair_along(&self, i: usize, j: usize, d: S::V, dist: f64) -> PairMotion<S> {
-        let (ri, rj) = (self.radius[i], self.radius[j]);
+    pub fn along(d: S::V, dist2: f64) -> Self {
+        let dist = dist2.sqrt();
         // Coincident centres have no normal; any unit vector will do, the overlap check rejects the pair.
         let normal = if dist > 0.0 {
             d * (1.0 / dist)
         } else {
             S::V::from_fn(|k| if k == 0 { 1.0 } else { 0.0 })
         };
+        Centres { dist, normal }
+    }
+}
+
+impl<S: Space> BallView<'_, S> {
+    #[inline(always)]
+    pub fn centres(&self, i: usize, j: usize) -> Centres<S> {
+        let d = self.position[j] - self.position[i];
+        Centres::along(d, d.norm2())
+    }
+
+    #[inline(always)]
+    pub fn pair(&self, i: usize, j: usize) -> PairMotion<S> {
+        self.motion(i, j, self.centres(i, j))
+    }
+
+    /// [`BallView::pair`] with the line of centres already known.
+    #[inline(always)]
+    pub fn motion(&self, i: usize, j: usize, c: Centres<S>) -> PairMotion<S> {
+        let (ri, rj) = (self.radius[i], self.radius[j]);
+        let (normal, dist) = (c.normal, c.dist);
         let gap = dist - ri - rj;
         let arms = (ri + 0.5 * gap, rj + 0.5 * gap);
         // The point is `arms.0 n` from ball 1's centre and `-arms.1 n` from ball 2's, so the two surface

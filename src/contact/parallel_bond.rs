@@ -3,7 +3,9 @@
 //! tension when `sigma = -F_n/A + |M_b| Rbar / I >= sigma_c`, or in shear when
 //! `tau = |F_s|/A + |M_t| Rbar / J >= c + (F_n / A) tan(phi)`.
 
-use super::{BallView, ContactOut, ContactState, PairContacts, PairModel, SecondOut, Stiffness};
+use super::{
+    BallView, Centres, ContactOut, ContactState, PairContacts, PairModel, SecondOut, Stiffness,
+};
 use crate::error::{non_negative, positive, Error, Result};
 use crate::memory::held;
 use crate::rng::Rng;
@@ -181,11 +183,16 @@ impl BondGeometry {
     ) -> BondUpdate<S> {
         let n = k.normal;
         let s = self.section;
-        let rot = S::cross(old.normal, n);
-        let spin_dt = k.mean_spin * dt;
-        let shear_old = carry_shear::<S>(old.shear_force, old.normal, n, spin_dt);
-        let bending_old =
-            S::rotate_angular(S::rotate_angular(old.bending, rot), S::twist(spin_dt, n));
+        // Reciprocals of the section, taken while the pair's motion is still being worked out, so that the
+        // strength check that ends each bond's chain of dependent operations multiplies instead of dividing.
+        let (per_area, bend_arm, twist_arm) =
+            (1.0 / s.area, self.rbar / s.inertia, self.twist_arm());
+        // The carried loads turn with the bond's frame: its normal's turn and the balls' mean spin about it,
+        // taken as one small rotation (the two applied one after the other differ at second order).
+        let twist_dt = S::twist(k.mean_spin * dt, n);
+        let turn = S::cross(old.normal, n) + twist_dt;
+        let shear_old = carry_shear::<S>(old.shear_force, n, turn);
+        let bending_old = S::rotate_angular(old.bending, turn);
         let bending_old = bending_old - S::twist(bending_old, n);
 
         let dn = k.relative_velocity.dot(n) * dt;
@@ -206,34 +213,27 @@ impl BondGeometry {
             normal: n,
         };
 
-        let sigma = -normal_force / s.area + bending.norm() * self.rbar / s.inertia;
-        let tau = shear_force.norm() / s.area
-            + if s.polar > 0.0 {
-                twist.abs() * self.rbar / s.polar
+        // `sigma >= tensile` and `tau >= cohesion + F_n / A tan(phi)` on squared lengths, so a bond in service
+        // takes no root; the stresses themselves are worked out only for a bond that fails.
+        let tension_left = self.tensile + normal_force * per_area;
+        let bent = bending.norm2() * (bend_arm * bend_arm);
+        let shear_left =
+            self.cohesion + normal_force * (per_area * self.tan_friction) - twist.abs() * twist_arm;
+        let sheared = shear_force.norm2() * (per_area * per_area);
+        let tension = tension_left <= 0.0 || bent >= tension_left * tension_left;
+        if tension || shear_left <= 0.0 || sheared >= shear_left * shear_left {
+            let sigma = -normal_force * per_area + bending.norm() * bend_arm;
+            let tau = shear_force.norm() * per_area + twist.abs() * twist_arm;
+            let mode = if tension {
+                BreakMode::Tension
             } else {
-                0.0
+                BreakMode::Shear
             };
-        let failure = if sigma >= self.tensile {
-            Some(Failure {
-                mode: BreakMode::Tension,
-                sigma,
-                tau,
-            })
-        } else if tau >= self.cohesion + normal_force / s.area * self.tan_friction {
-            Some(Failure {
-                mode: BreakMode::Shear,
-                sigma,
-                tau,
-            })
-        } else {
-            None
-        };
-        if failure.is_some() {
             return BondUpdate {
                 state: BondState::default(),
                 force: S::V::zero(),
                 couple: S::A::zero(),
-                failure,
+                failure: Some(Failure { mode, sigma, tau }),
             };
         }
         BondUpdate {
@@ -241,6 +241,17 @@ impl BondGeometry {
             force: n * normal_force + shear_force,
             couple: S::about_axis(twist, n) + bending,
             failure: None,
+        }
+    }
+
+    /// `Rbar / J`, zero in 2D, where a bond has no polar moment and carries no twist.
+    #[inline(always)]
+    fn twist_arm(&self) -> f64 {
+        let polar = self.section.polar;
+        if polar > 0.0 {
+            self.rbar / polar
+        } else {
+            0.0
         }
     }
 
@@ -327,6 +338,13 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
     type State = BondState<S>;
     type Event = BondFailure<S>;
     const DYNAMIC_STIFFNESS: bool = false;
+    /// The root and the division that start every bond's update.
+    type Ahead = Centres<S>;
+
+    #[inline(always)]
+    fn ahead(&self, (i, j): (u32, u32), balls: &BallView<S>) -> Centres<S> {
+        balls.centres(i as usize, j as usize)
+    }
 
     #[inline(always)]
     fn update(
@@ -334,13 +352,14 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
         k: usize,
         (i, j): (usize, usize),
         balls: &BallView<S>,
+        centres: Centres<S>,
         old: &BondState<S>,
         dt: f64,
     ) -> (BondState<S>, ContactOut<S>, Option<BondFailure<S>>) {
         if !self.intact[k] {
             return (BondState::default(), ContactOut::default(), None);
         }
-        let m = balls.pair(i, j);
+        let m = balls.motion(i, j, centres);
         let kin = BondKinematics {
             normal: m.normal,
             relative_velocity: m.relative_velocity,
@@ -349,8 +368,7 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
         };
         let g = &self.geometry[k];
         let u = g.update(old, &kin, dt);
-        let (xi, xj) = (balls.position[i], balls.position[j]);
-        let out = ContactOut::at(u.force, m.point, u.couple, xi, xj);
+        let out = ContactOut::on_centre_line(u.force, m.normal, m.arms).coupled(u.couple);
         let event = u.failure.map(|failure| BondFailure {
             failure,
             point: m.point,

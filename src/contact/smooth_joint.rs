@@ -311,6 +311,10 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
     type State = SmoothJointState<S>;
     type Event = JointEvent<S>;
     const DYNAMIC_STIFFNESS: bool = true;
+    // A scene's joint contacts are few beside its bonds and linear contacts.
+    type Ahead = ();
+
+    fn ahead(&self, _pair: (u32, u32), _balls: &BallView<S>) {}
 
     #[inline(always)]
     fn update(
@@ -318,6 +322,7 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
         _k: usize,
         (i, j): (usize, usize),
         balls: &BallView<S>,
+        _ahead: (),
         old: &SmoothJointState<S>,
         dt: f64,
     ) -> (SmoothJointState<S>, ContactOut<S>, Option<JointEvent<S>>) {
