@@ -287,8 +287,9 @@ pub fn carry_shear<S: Space>(fs: S::V, n: S::V, turn: S::A) -> S::V {
     let mut f = fs + S::spin_cross(turn, fs);
     f -= n * f.dot(n);
     // The turn in one step is tiny, so the squared length changes by a tiny `delta`; then the rescale
-    // `(1 + delta)^(-1/2)` is its series to second order (the third-order term is below 3e-16). That keeps
-    // the division and the root, which every sticking contact would wait on, off the chain after the carry.
+    // `(1 + delta)^(-1/2)` is its series to second order (the third-order term, 5/16 delta^3, is at most
+    // 3.2e-16 of the length). That keeps the division and the root, which every sticking contact would wait
+    // on, off the chain after the carry.
     let delta = f.norm2() * (1.0 / len2) - 1.0;
     if delta.abs() < 1e-5 {
         f * (1.0 + delta * (-0.5 + 0.375 * delta))
@@ -336,6 +337,25 @@ mod tests {
         assert!((f.norm() - 2.0).abs() < 1e-12);
         assert!(f.dot(n).abs() < 1e-12);
         assert!(f.0[1] > 0.0);
+    }
+
+    /// The carry restores the length to rounding on both sides of `|delta| = 1e-5`, where its rescale turns
+    /// from the series to the root: a force of 2 carried into planes turned by `a` from it keeps its length
+    /// within four units in the last place and lies in the plane.
+    #[test]
+    fn carried_shear_keeps_its_length_either_side_of_the_series() {
+        let f = Vec2([0.0, 2.0]);
+        // Projected into the plane of normal (cos a, sin a), the squared length changes by `-sin(a)^2`.
+        for a in [1e-4f64, 3.1e-3, 3.2e-3, 1e-2, 0.3] {
+            let n = Vec2([a.cos(), a.sin()]);
+            let carried = project_shear::<D2>(f, n, 0.0);
+            let error = (carried.norm() - 2.0).abs();
+            assert!(
+                error <= 4.0 * f64::EPSILON * 2.0,
+                "length off by {error:e} at a = {a}"
+            );
+            assert!(carried.dot(n).abs() < 4.0 * f64::EPSILON * 2.0);
+        }
     }
 
     /// The projection that linear contacts use turns a shear force with its plane as the rotation does: the

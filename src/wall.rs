@@ -230,7 +230,7 @@ pub(crate) fn wall_pass<S: Space>(
             // step from the approach, as for ball-ball contacts.
             let (shear_force, force) = law.update(cur[k].shear_force, &kin, dt);
             *state = WallState { shear_force, gap };
-            *out = ContactOut::at(force, point, S::A::zero(), x, x);
+            *out = ContactOut::at(force, point, x, x);
             (-gap > r).then_some((k, -gap))
         })
         .min_by(|a, b| a.0.cmp(&b.0))

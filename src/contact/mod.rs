@@ -53,13 +53,13 @@ impl<S: Space> ContactOut<S> {
         }
     }
 
-    /// `force` on side 2 acting at `point`, with a pure `couple` on side 2, between balls at `x1`, `x2`.
+    /// `force` on side 2 acting at `point`, between balls at `x1`, `x2`.
     #[inline(always)]
-    pub fn at(force: S::V, point: S::V, couple: S::A, x1: S::V, x2: S::V) -> Self {
+    pub fn at(force: S::V, point: S::V, x1: S::V, x2: S::V) -> Self {
         ContactOut {
             force,
-            moment1: S::cross(point - x1, -force) + -couple,
-            moment2: S::cross(point - x2, force) + couple,
+            moment1: S::cross(point - x1, -force),
+            moment2: S::cross(point - x2, force),
         }
     }
 }

@@ -390,7 +390,7 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
                 engaged: true,
                 ..*old
             };
-            let out = ContactOut::at(n * state.normal_force + shear, point, S::A::zero(), xi, xj);
+            let out = ContactOut::at(n * state.normal_force + shear, point, xi, xj);
             return (state, out, None);
         }
         let sigma0 = old.normal_force / area;
@@ -442,7 +442,7 @@ impl<S: Space> PairModel<S> for JointPairs<'_, S> {
         state.closure = u;
         state.normal_force = sigma * area;
         state.shear_force = shear;
-        let out = ContactOut::at(n * state.normal_force + shear, point, S::A::zero(), xi, xj);
+        let out = ContactOut::at(n * state.normal_force + shear, point, xi, xj);
         (state, out, event)
     }
 
