@@ -1,10 +1,7 @@
 //! Bad input is refused with an error naming the field at fault, and a refused call leaves the world as it was.
 
+use rockdem::space::unit;
 use rockdem::{BallSpec, Error, LinearParams, Settings, Space, Vector, Wall, World, D2, D3};
-
-fn unit<S: Space>(k: usize) -> S::V {
-    S::V::from_fn(|i| if i == k { 1.0 } else { 0.0 })
-}
 
 fn nan_in<S: Space>(k: usize) -> S::V {
     S::V::from_fn(|i| if i == k { f64::NAN } else { 0.5 })
@@ -30,12 +27,12 @@ fn assert_field<T: std::fmt::Debug>(what: &str, r: rockdem::Result<T>, field: &s
 fn ball_specs_refused<S: Space>() {
     let mut w = World::<S>::new(Settings::default()).unwrap();
     let a = w
-        .add_ball(BallSpec::new(unit::<S>(0) * 0.1, 0.01, 2650.0))
+        .add_ball(BallSpec::new(unit::<S::V>(0) * 0.1, 0.01, 2650.0))
         .unwrap();
     let b = w
-        .add_ball(BallSpec::new(unit::<S>(0) * -0.1, 0.02, 2000.0))
+        .add_ball(BallSpec::new(unit::<S::V>(0) * -0.1, 0.02, 2000.0))
         .unwrap();
-    w.set_velocity(b, unit::<S>(1) * 0.3).unwrap();
+    w.set_velocity(b, unit::<S::V>(1) * 0.3).unwrap();
     let before = (
         w.balls().id.clone(),
         w.balls().position.clone(),
@@ -79,7 +76,7 @@ fn ball_specs_refused<S: Space>() {
     assert_field(
         "infinite position",
         w.add_ball(BallSpec {
-            position: unit::<S>(0) * f64::INFINITY,
+            position: unit::<S::V>(0) * f64::INFINITY,
             ..ok
         }),
         "ball.position",
@@ -183,20 +180,20 @@ fn walls_refused<S: Space>() {
     for k in 0..S::DIM {
         assert_field(
             "NaN wall point",
-            Wall::<S>::new(nan_in::<S>(k), unit::<S>(1), contact),
+            Wall::<S>::new(nan_in::<S>(k), unit::<S::V>(1), contact),
             "wall.point",
         );
     }
     let bad = LinearParams::new(1e8, 1.0, -0.1);
     assert_field(
         "negative wall friction",
-        Wall::<S>::new(S::V::zero(), unit::<S>(1), bad),
+        Wall::<S>::new(S::V::zero(), unit::<S::V>(1), bad),
         "wall.contact.friction",
     );
     let bad = LinearParams::new(0.0, 1.0, 0.5);
     assert_field(
         "zero wall modulus",
-        Wall::<S>::new(S::V::zero(), unit::<S>(1), bad),
+        Wall::<S>::new(S::V::zero(), unit::<S::V>(1), bad),
         "wall.contact.modulus",
     );
 }
@@ -299,7 +296,7 @@ fn distant_bond_refused<S: Space>() {
     };
     w.set_bond_params(params, 1).unwrap();
     let mut ball = |x: f64, r: f64| {
-        w.add_ball(BallSpec::new(unit::<S>(0) * x, r, 2650.0))
+        w.add_ball(BallSpec::new(unit::<S::V>(0) * x, r, 2650.0))
             .unwrap()
     };
     let (a, b, c) = (ball(0.0, 0.01), ball(0.0195, 0.01), ball(0.0452, 0.01));
@@ -407,18 +404,18 @@ fn huge_extent_refused<S: Space>() {
         .add_ball(BallSpec::new(S::V::zero(), 0.01, 2650.0))
         .unwrap();
     for x in [-1e200, 1e200, 1.1e10] {
-        let far = w.add_ball(BallSpec::new(unit::<S>(0) * x, 0.01, 2650.0));
+        let far = w.add_ball(BallSpec::new(unit::<S::V>(0) * x, 0.01, 2650.0));
         assert_field("a ball 1e200 m out", far, "ball.position");
         assert_field(
             "a ball moved 1e200 m out",
-            w.set_position(id, unit::<S>(0) * x),
+            w.set_position(id, unit::<S::V>(0) * x),
             "ball.position",
         );
     }
     assert_eq!(w.balls().len(), 1);
     assert_eq!(w.balls().position[0], S::V::zero());
     // 1e12 radii out is still in reach, and steps.
-    w.add_ball(BallSpec::new(unit::<S>(0) * 0.9e10, 0.01, 2650.0))
+    w.add_ball(BallSpec::new(unit::<S::V>(0) * 0.9e10, 0.01, 2650.0))
         .unwrap();
     w.cycle(1).unwrap();
 }
@@ -537,10 +534,18 @@ fn bad_bond_params_are_refused_naming_the_field() {
         assert_field(what, w.set_bond_params(params, 1), field);
     }
     let a = w
-        .add_ball(BallSpec::new(unit::<D2>(0) * 0.0, 0.01, 2650.0))
+        .add_ball(BallSpec::new(
+            unit::<<D2 as Space>::V>(0) * 0.0,
+            0.01,
+            2650.0,
+        ))
         .unwrap();
     let b = w
-        .add_ball(BallSpec::new(unit::<D2>(0) * 0.02, 0.01, 2650.0))
+        .add_ball(BallSpec::new(
+            unit::<<D2 as Space>::V>(0) * 0.02,
+            0.01,
+            2650.0,
+        ))
         .unwrap();
     w.add_bond(a, b).unwrap();
     assert_eq!(
@@ -640,8 +645,15 @@ fn bad_loading_options_are_refused_naming_the_field() {
 fn bad_servo_settings_are_refused_naming_the_field() {
     let mut w = World::<D3>::new(Settings::default()).unwrap();
     let contact = LinearParams::new(1e8, 1.0, 0.5);
-    let k = w.add_wall(Wall::new(<D3 as Space>::V::zero(), unit::<D3>(2), contact).unwrap());
-    let v = unit::<D3>(2) * -0.01;
+    let k = w.add_wall(
+        Wall::new(
+            <D3 as Space>::V::zero(),
+            unit::<<D3 as Space>::V>(2),
+            contact,
+        )
+        .unwrap(),
+    );
+    let v = unit::<<D3 as Space>::V>(2) * -0.01;
     w.set_wall_velocity(k, v).unwrap();
     for (what, (stress, area, speed), field) in [
         (

@@ -1,5 +1,6 @@
 //! Two-ball normal impact against the closed form of the damped linear oscillator.
 
+use rockdem::space::unit;
 use rockdem::{BallSpec, LinearParams, Settings, Space, Vector, World, D2, D3};
 
 /// Approach speed of each ball [m/s].
@@ -11,10 +12,6 @@ struct Impact {
     energy_drift: f64,
     peak_overlap: f64,
     omega0: f64,
-}
-
-fn unit_x<S: Space>() -> S::V {
-    S::V::from_fn(|k| if k == 0 { 1.0 } else { 0.0 })
 }
 
 /// Two equal balls approach at `v0` each; returns what the contact did.
@@ -40,7 +37,7 @@ fn impact<S: Space>(zeta: f64) -> Impact {
     };
     let mut w = World::new(settings).unwrap();
     let gap = 1e-4;
-    let x = unit_x::<S>();
+    let x = unit::<S::V>(0);
     let a = w.add_ball(BallSpec::new(x * -(r + gap), r, rho)).unwrap();
     let b = w.add_ball(BallSpec::new(x * (r + gap), r, rho)).unwrap();
     w.set_velocity(a, x * v0).unwrap();

@@ -17,6 +17,7 @@
 //! grows exponentially, by orders of magnitude over 10,000 steps, so the margin cannot hide one.
 
 use rockdem::rng::Rng;
+use rockdem::space::unit;
 use rockdem::{BallSpec, Error, LinearParams, Settings, Space, Vector, Wall, World, D2, D3};
 
 const RHO: f64 = 2650.0;
@@ -29,10 +30,6 @@ const FRICTION: f64 = 0.5;
 /// Radius of the small balls: a ball of density RHO with mass SMALLEST_MASS.
 fn small_radius<S: Space>() -> f64 {
     (SMALLEST_MASS / (RHO * S::ball_volume(1.0))).powf(1.0 / S::DIM as f64)
-}
-
-fn unit<S: Space>(k: usize) -> S::V {
-    S::V::from_fn(|i| if i == k { 1.0 } else { 0.0 })
 }
 
 /// Normal stiffness by the deformability method: `E* A(min r) / L`, `L = R1 + R2`, or `L = R` against a wall.
@@ -105,8 +102,8 @@ fn rattling_pack<S: Space>(modulus: f64, per_axis: usize, small: usize, seed: u6
     assert_eq!(placed, small, "the gaps did not take {small} small balls");
     let mut walls = vec![];
     for k in 0..S::DIM {
-        walls.push((S::V::zero(), unit::<S>(k)));
-        walls.push((unit::<S>(k) * side, -unit::<S>(k)));
+        walls.push((S::V::zero(), unit::<S::V>(k)));
+        walls.push((unit::<S::V>(k) * side, -unit::<S::V>(k)));
     }
     Pack { balls, walls }
 }
@@ -117,7 +114,7 @@ fn rattling_pack<S: Space>(modulus: f64, per_axis: usize, small: usize, seed: u6
 fn squeezed_column<S: Space>(modulus: f64, large: usize, seed: u64) -> Pack<S> {
     let r = small_radius::<S>();
     let big = SIZE_RATIO * r;
-    let x = unit::<S>(0);
+    let x = unit::<S::V>(0);
     // The force that presses a small ball 0.5% of r into a wall.
     let force = kn::<S>(modulus, r, r) * 5e-3 * r;
     let omega = (kn::<S>(modulus, r, r) / SMALLEST_MASS).sqrt();
