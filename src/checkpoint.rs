@@ -206,8 +206,10 @@ pub(crate) fn unknown_tag(what: &str, tag: u32) -> Error {
     damaged(&format!("{tag} is no {what}"))
 }
 
-/// FNV-1a over the payload: not cryptographic, but any truncation or flipped byte changes it.
-fn checksum(bytes: &[u8]) -> u64 {
+/// FNV-1a: not cryptographic, but any truncation or flipped byte changes it, and it stays the same across
+/// Rust versions and machines. The checksum of a checkpoint's payload; the calibration's journal keys and the
+/// bench's state digest use it too.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     })
@@ -222,7 +224,7 @@ pub(crate) fn encode<T: Checkpoint>(value: &T, dim: usize) -> Vec<u8> {
     FORMAT_VERSION.put(&mut out);
     (dim as u32).put(&mut out);
     payload.len().put(&mut out);
-    checksum(&payload).put(&mut out);
+    fnv1a(&payload).put(&mut out);
     out.extend_from_slice(&payload);
     out
 }
@@ -280,7 +282,7 @@ pub(crate) fn decode<T: Checkpoint>(bytes: &[u8], dim: usize) -> Result<T> {
             payload.len()
         )));
     }
-    if checksum(payload) != sum {
+    if fnv1a(payload) != sum {
         return Err(damaged("its checksum does not match its contents"));
     }
     let mut r = Reader { bytes: payload };

@@ -628,15 +628,14 @@ struct Report {
 /// FNV-1a over the bits of every ball's position, velocity and spin, in ball order.
 fn state_digest(w: &World<D3>) -> u64 {
     let b = w.balls();
-    let words = (0..b.len()).flat_map(|i| {
-        let (x, v, s) = (b.position[i], b.velocity[i], b.spin[i]);
-        (0..3).flat_map(move |k| [x.0[k], v.0[k], s.0[k]])
-    });
-    words.fold(0xcbf2_9ce4_8422_2325, |h, x: f64| {
-        x.to_bits().to_le_bytes().iter().fold(h, |h, &byte| {
-            (h ^ byte as u64).wrapping_mul(0x0100_0000_01b3)
+    let bytes: Vec<u8> = (0..b.len())
+        .flat_map(|i| {
+            let (x, v, s) = (b.position[i], b.velocity[i], b.spin[i]);
+            (0..3).flat_map(move |k| [x.0[k], v.0[k], s.0[k]])
         })
-    })
+        .flat_map(|x: f64| x.to_bits().to_le_bytes())
+        .collect();
+    rockdem::checkpoint::fnv1a(&bytes)
 }
 
 /// The seven stages of the cycle in seconds, in their order.

@@ -7,6 +7,7 @@
 use rockdem::{LinearParams, Space, Vector, Wall, World, D2, D3};
 
 use crate::shaken::{assert_identical, jointed_scene, R};
+use rockdem::checkpoint::fnv1a;
 use rockdem::space::unit;
 
 const STEPS: u64 = 600;
@@ -130,14 +131,6 @@ fn a_foreign_truncated_or_damaged_checkpoint_is_refused() {
         .err()
         .expect("refused");
     assert_eq!(missing.field(), Some("path"), "{missing}");
-}
-
-/// FNV-1a, the checkpoint's checksum, recomputed here so that mutated payloads pass it and reach the loader's
-/// own checks.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
 }
 
 /// A payload whose checksum matches but whose settings are out of range (local damping 1.5) is refused as the

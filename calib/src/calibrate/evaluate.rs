@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+use rockdem::checkpoint::fnv1a;
 use rockdem::fit::{linear_fit, mohr_coulomb_from_peaks};
 use rockdem::genesis::{bond, pack, GenesisOptions, Material, Packing, SpecimenShape};
 use rockdem::lab::{
@@ -619,11 +620,4 @@ fn thin(points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
         }
     }
     out
-}
-
-/// FNV-1a: a hash that stays the same across Rust versions and machines, which the journal's keys need.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
 }
