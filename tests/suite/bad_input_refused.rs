@@ -1,7 +1,9 @@
 //! Bad input is refused with an error naming the field at fault, and a refused call leaves the world as it was.
 
 use rockdem::space::unit;
-use rockdem::{BallSpec, Error, LinearParams, Settings, Space, Vector, Wall, World, D2, D3};
+use rockdem::{
+    BallSpec, Error, LinearParams, Settings, Space, Vec2, Vec3, Vector, Wall, World, D2, D3,
+};
 
 fn nan_in<S: Space>(k: usize) -> S::V {
     S::V::from_fn(|i| if i == k { f64::NAN } else { 0.5 })
@@ -534,18 +536,10 @@ fn bad_bond_params_are_refused_naming_the_field() {
         assert_field(what, w.set_bond_params(params, 1), field);
     }
     let a = w
-        .add_ball(BallSpec::new(
-            unit::<<D2 as Space>::V>(0) * 0.0,
-            0.01,
-            2650.0,
-        ))
+        .add_ball(BallSpec::new(unit::<Vec2>(0) * 0.0, 0.01, 2650.0))
         .unwrap();
     let b = w
-        .add_ball(BallSpec::new(
-            unit::<<D2 as Space>::V>(0) * 0.02,
-            0.01,
-            2650.0,
-        ))
+        .add_ball(BallSpec::new(unit::<Vec2>(0) * 0.02, 0.01, 2650.0))
         .unwrap();
     w.add_bond(a, b).unwrap();
     assert_eq!(
@@ -645,15 +639,8 @@ fn bad_loading_options_are_refused_naming_the_field() {
 fn bad_servo_settings_are_refused_naming_the_field() {
     let mut w = World::<D3>::new(Settings::default()).unwrap();
     let contact = LinearParams::new(1e8, 1.0, 0.5);
-    let k = w.add_wall(
-        Wall::new(
-            <D3 as Space>::V::zero(),
-            unit::<<D3 as Space>::V>(2),
-            contact,
-        )
-        .unwrap(),
-    );
-    let v = unit::<<D3 as Space>::V>(2) * -0.01;
+    let k = w.add_wall(Wall::new(<D3 as Space>::V::zero(), unit::<Vec3>(2), contact).unwrap());
+    let v = unit::<Vec3>(2) * -0.01;
     w.set_wall_velocity(k, v).unwrap();
     for (what, (stress, area, speed), field) in [
         (
