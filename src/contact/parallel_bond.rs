@@ -77,12 +77,11 @@ impl BondParams {
     }
 
     /// The fixed properties of one bond between radii `r1`, `r2`, with its strengths drawn from `rng`.
-    pub fn install<S: Space>(&self, r1: f64, r2: f64, rng: &mut Rng) -> BondGeometry {
+    pub fn install(&self, r1: f64, r2: f64, rng: &mut Rng) -> BondGeometry {
         let rbar = self.radius_multiplier * r1.min(r2);
         let kn = self.modulus / (r1 + r2);
         BondGeometry {
             rbar,
-            section: S::bond_section(rbar),
             kn,
             ks: kn / self.stiffness_ratio,
             tensile: self.tensile.draw(rng),
@@ -92,11 +91,11 @@ impl BondParams {
     }
 }
 
-/// What is fixed for a bond from its installation: section, stiffnesses per unit area, strengths.
+/// What is fixed for a bond from its installation: radius, stiffnesses per unit area, strengths. The section
+/// follows from the radius in a few multiplications, so a bond does not stream it through every step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BondGeometry {
     pub rbar: f64,
-    pub section: Section,
     pub kn: f64,
     pub ks: f64,
     pub tensile: f64,
@@ -182,11 +181,11 @@ impl BondGeometry {
         dt: f64,
     ) -> BondUpdate<S> {
         let n = k.normal;
-        let s = self.section;
+        let s = self.section::<S>();
         // Reciprocals of the section, taken while the pair's motion is still being worked out, so that the
         // strength check that ends each bond's chain of dependent operations multiplies instead of dividing.
         let (per_area, bend_arm, twist_arm) =
-            (1.0 / s.area, self.rbar / s.inertia, self.twist_arm());
+            (1.0 / s.area, self.rbar / s.inertia, self.twist_arm(s));
         // The carried loads turn with the bond's frame: its normal's turn and the balls' mean spin about it,
         // taken as one small rotation (the two applied one after the other differ at second order).
         let twist_dt = S::twist(k.mean_spin * dt, n);
@@ -244,20 +243,24 @@ impl BondGeometry {
         }
     }
 
+    #[inline(always)]
+    pub fn section<S: Space>(&self) -> Section {
+        S::bond_section(self.rbar)
+    }
+
     /// `Rbar / J`, zero in 2D, where a bond has no polar moment and carries no twist.
     #[inline(always)]
-    fn twist_arm(&self) -> f64 {
-        let polar = self.section.polar;
-        if polar > 0.0 {
-            self.rbar / polar
+    fn twist_arm(&self, s: Section) -> f64 {
+        if s.polar > 0.0 {
+            self.rbar / s.polar
         } else {
             0.0
         }
     }
 
     /// Translational and purely rotational stiffness the bond adds to each ball, for the critical timestep.
-    pub fn stiffness(&self) -> (f64, f64) {
-        let s = self.section;
+    pub fn stiffness<S: Space>(&self) -> (f64, f64) {
+        let s = self.section::<S>();
         (
             self.kn * s.area + self.ks * s.area,
             self.kn * s.inertia + self.ks * s.polar,
@@ -289,7 +292,7 @@ impl<S: Space> Bonds<S> {
         };
         let (i, j) = (i as usize, j as usize);
         self.geometry
-            .push(params.install::<S>(radius[i], radius[j], rng));
+            .push(params.install(radius[i], radius[j], rng));
         let d = position[j] - position[i];
         let normal = d * (1.0 / d.norm().max(f64::MIN_POSITIVE));
         let state = BondState {
@@ -387,10 +390,10 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
             return Stiffness::default();
         }
         let g = &self.geometry[k];
-        let (kt, kr) = g.stiffness();
+        let (kt, kr) = g.stiffness::<S>();
         Stiffness {
             kt,
-            ks: g.ks * g.section.area,
+            ks: g.ks * g.section::<S>().area,
             kr,
         }
     }
@@ -402,7 +405,7 @@ persist!([] Strength { mean, std });
 persist!([] BondParams {
     modulus, stiffness_ratio, radius_multiplier, tensile, cohesion, friction_angle
 });
-persist!([] BondGeometry { rbar, section, kn, ks, tensile, cohesion, tan_friction });
+persist!([] BondGeometry { rbar, kn, ks, tensile, cohesion, tan_friction });
 persist!([S: Space] BondState<S> { normal_force, shear_force, twist, bending, normal });
 persist_tag!(BreakMode { Tension = 0, Shear = 1 });
 persist!([S: Space] Bonds<S> { contacts, geometry, intact, params, rng });
