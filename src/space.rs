@@ -160,8 +160,9 @@ pub trait Space: Copy + Debug + Default + Send + Sync + 'static {
     fn twist(w: Self::A, n: Self::V) -> Self::A {
         Self::about_axis(Self::twist_scalar(w, n), n)
     }
-    /// Rotates an angular quantity by the small rotation `rot`; a 2D angle is unchanged by in-plane rotation.
-    fn rotate_angular(a: Self::A, rot: Self::A) -> Self::A;
+    /// An angular quantity in the contact plane (a bond's bending moment) carried into the plane of normal `n`
+    /// as [`project_shear`] carries a force; a 2D one, about the axis out of the plane, stays as it is.
+    fn project_angular(a: Self::A, n: Self::V, spin_dt: Self::A) -> Self::A;
 
     fn ball_volume(radius: f64) -> f64;
     fn ball_inertia(mass: f64, radius: f64) -> f64;
@@ -197,7 +198,7 @@ impl Space for D2 {
         0.0
     }
     #[inline(always)]
-    fn rotate_angular(a: f64, _rot: f64) -> f64 {
+    fn project_angular(a: f64, _n: Vec2, _spin_dt: f64) -> f64 {
         a
     }
     fn ball_volume(radius: f64) -> f64 {
@@ -246,8 +247,8 @@ impl Space for D3 {
         n * t
     }
     #[inline(always)]
-    fn rotate_angular(a: Vec3, rot: Vec3) -> Vec3 {
-        a + Self::cross(rot, a)
+    fn project_angular(a: Vec3, n: Vec3, spin_dt: Vec3) -> Vec3 {
+        project_shear::<D3>(a, n, spin_dt)
     }
     fn ball_volume(radius: f64) -> f64 {
         4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)

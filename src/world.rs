@@ -591,7 +591,7 @@ impl<S: Space> World<S> {
             .filter(|&(i, j)| self.joints.assign(i as usize, j as usize, x).is_none())
             .collect();
         for &p in &new {
-            self.bonds.install(p, x, &self.balls.radius)?;
+            self.bonds.install(p, &self.balls.radius)?;
         }
         self.finish_bonds();
         Ok(new.len())
@@ -640,8 +640,7 @@ impl<S: Space> World<S> {
             new.push(pair);
         }
         for p in new {
-            self.bonds
-                .install(p, &self.balls.position, &self.balls.radius)?;
+            self.bonds.install(p, &self.balls.radius)?;
         }
         self.finish_bonds();
         Ok(())

@@ -9,7 +9,7 @@ use super::{
 use crate::error::{non_negative, positive, Error, Result};
 use crate::memory::held;
 use crate::rng::Rng;
-use crate::space::{carry_shear, Section, Space, Vector};
+use crate::space::{project_shear, Section, Space, Vector};
 
 /// A normally distributed strength; draws at or below zero are redrawn (P&C 2004 section 3.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,7 +103,8 @@ pub struct BondGeometry {
     pub tan_friction: f64,
 }
 
-/// The bond's force and moment, carried from step to step in the rotating contact frame.
+/// The bond's force and moment, carried from step to step in its contact plane, which turns with the line of
+/// centres.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BondState<S: Space> {
     /// Normal force, compression positive.
@@ -112,20 +113,16 @@ pub struct BondState<S: Space> {
     /// Twisting moment about the normal (always zero in 2D).
     pub twist: f64,
     pub bending: S::A,
-    pub normal: S::V,
 }
 
 impl<S: Space> ContactState for BondState<S> {
     fn relaxed(self) -> Self {
-        BondState {
-            normal: self.normal,
-            ..Default::default()
-        }
+        BondState::default()
     }
 }
 
-/// Seen from the other ball, force and couple on "side 2" change sign and the normal turns round; the normal
-/// force and the twist about the (reversed) normal stay as they are.
+/// Seen from the other ball, force and couple on "side 2" change sign; the normal force and the twist about
+/// the (reversed) normal stay as they are.
 impl<S: Space> super::Sided for BondState<S> {
     fn swapped(self) -> Self {
         BondState {
@@ -133,7 +130,6 @@ impl<S: Space> super::Sided for BondState<S> {
             shear_force: -self.shear_force,
             twist: self.twist,
             bending: -self.bending,
-            normal: -self.normal,
         }
     }
 }
@@ -186,13 +182,12 @@ impl BondGeometry {
         // strength check that ends each bond's chain of dependent operations multiplies instead of dividing.
         let (per_area, bend_arm, twist_arm) =
             (1.0 / s.area, self.rbar / s.inertia, self.twist_arm(s));
-        // The carried loads turn with the bond's frame: its normal's turn and the balls' mean spin about it,
-        // taken as one small rotation (the two applied one after the other differ at second order).
-        let twist_dt = S::twist(k.mean_spin * dt, n);
-        let turn = S::cross(old.normal, n) + twist_dt;
-        let shear_old = carry_shear::<S>(old.shear_force, n, turn);
-        let bending_old = S::rotate_angular(old.bending, turn);
-        let bending_old = bending_old - S::twist(bending_old, n);
+        // The carried loads turn with the bond's frame: projected into its new plane, which turns them with the
+        // normal to first order in the step's turn (as a linear contact's shear force), and turned by the
+        // balls' mean spin about the normal.
+        let spin_dt = k.mean_spin * dt;
+        let shear_old = project_shear::<S>(old.shear_force, n, spin_dt);
+        let bending_old = S::project_angular(old.bending, n, spin_dt);
 
         let dn = k.relative_velocity.dot(n) * dt;
         let ds = (k.relative_velocity - n * k.relative_velocity.dot(n)) * dt;
@@ -209,7 +204,6 @@ impl BondGeometry {
             shear_force,
             twist,
             bending,
-            normal: n,
         };
 
         // `sigma >= tensile` and `tau >= cohesion + F_n / A tan(phi)` on squared lengths, so a bond in service
@@ -283,7 +277,7 @@ held!([S: Space] Bonds<S> { contacts, geometry, intact });
 
 impl<S: Space> Bonds<S> {
     /// Bonds balls `i < j`; call [`PairContacts::index`] on the contacts once all are added.
-    pub fn install(&mut self, (i, j): (u32, u32), position: &[S::V], radius: &[f64]) -> Result<()> {
+    pub fn install(&mut self, (i, j): (u32, u32), radius: &[f64]) -> Result<()> {
         let (Some(params), Some(rng)) = (self.params, self.rng.as_mut()) else {
             return Err(Error::invalid(
                 "bond.params",
@@ -293,13 +287,8 @@ impl<S: Space> Bonds<S> {
         let (i, j) = (i as usize, j as usize);
         self.geometry
             .push(params.install(radius[i], radius[j], rng));
-        let d = position[j] - position[i];
-        let normal = d * (1.0 / d.norm().max(f64::MIN_POSITIVE));
-        let state = BondState {
-            normal,
-            ..Default::default()
-        };
-        self.contacts.push((i as u32, j as u32), state);
+        self.contacts
+            .push((i as u32, j as u32), BondState::default());
         self.intact.push(true);
         Ok(())
     }
@@ -406,6 +395,6 @@ persist!([] BondParams {
     modulus, stiffness_ratio, radius_multiplier, tensile, cohesion, friction_angle
 });
 persist!([] BondGeometry { rbar, kn, ks, tensile, cohesion, tan_friction });
-persist!([S: Space] BondState<S> { normal_force, shear_force, twist, bending, normal });
+persist!([S: Space] BondState<S> { normal_force, shear_force, twist, bending });
 persist_tag!(BreakMode { Tension = 0, Shear = 1 });
 persist!([S: Space] Bonds<S> { contacts, geometry, intact, params, rng });

@@ -458,9 +458,7 @@ fn bond_strengths_are_drawn_from_the_asked_distribution() {
     };
     let mut rng = rockdem::rng::Rng::new(11);
     let n = 40_000;
-    let draws: Vec<_> = (0..n)
-        .map(|_| params.install(R1, R2, &mut rng))
-        .collect();
+    let draws: Vec<_> = (0..n).map(|_| params.install(R1, R2, &mut rng)).collect();
     let moments = |values: Vec<f64>| {
         let mean = values.iter().sum::<f64>() / n as f64;
         let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
