@@ -183,6 +183,15 @@ pub trait PairModel<S: Space>: Sync {
 /// Balls per parallel work item of a pass that runs ball by ball.
 const BALL_BLOCK: usize = GRAIN;
 
+/// Balls per block of the gather on more than one thread. It streams each list's contacts of a block's balls
+/// and adds the shares whose second ball lies in the block, where its sums are in cache; a contact from an
+/// earlier block it reads through the adjacency. The blocks follow from the ball count alone, so that a
+/// list's adjacency does too (a checkpoint holds it). Larger blocks leave fewer contacts to the scattered
+/// reads; a few dozen of them still spread the work over the threads.
+fn gather_block(balls: usize) -> usize {
+    (balls / 16).clamp(GRAIN, 32 * GRAIN)
+}
+
 /// Runs `model` over every contact of `list`, ball by ball: each ball's own contacts (it is side 1) are
 /// updated together, their share of force and moment added to the ball's `sums` on the spot, the second
 /// ball's share written for the gather. Returns the events in contact order (so what is done with them does
@@ -308,17 +317,19 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
 }
 
 /// For each ball, the contacts it is side 1 of (a run of the list, which is sorted by pair) and the
-/// contacts it is side 2 of.
+/// contacts it is side 2 of whose side 1 lies in an earlier gather block ([`gather_block`]); those within a
+/// block are found by reading the block's own.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Adjacency {
     /// Contacts `owned[i]..owned[i + 1]` have ball `i` as side 1.
     owned: Vec<u32>,
-    /// `incoming[offsets[i]..offsets[i + 1]]`: the contacts with ball `i` as side 2, in list order.
+    /// `foreign[offsets[i]..offsets[i + 1]]`: the contacts from earlier blocks with ball `i` as side 2, in
+    /// list order.
     offsets: Vec<u32>,
-    incoming: Vec<u32>,
+    foreign: Vec<u32>,
 }
 
-held!([] Adjacency { owned, offsets, incoming });
+held!([] Adjacency { owned, offsets, foreign });
 
 impl Adjacency {
     /// The adjacency of `pairs`, which must be sorted by their first ball; none for no pairs, so a scene
@@ -331,27 +342,38 @@ impl Adjacency {
             pairs.windows(2).all(|w| w[0].0 <= w[1].0),
             "pairs not sorted"
         );
+        let width = gather_block(balls);
+        let across = |i: u32, j: u32| i as usize / width != j as usize / width;
         let mut owned = vec![0u32; balls + 1];
         let mut offsets = vec![0u32; balls + 1];
         for &(i, j) in pairs {
             owned[i as usize + 1] += 1;
-            offsets[j as usize + 1] += 1;
+            if across(i, j) {
+                offsets[j as usize + 1] += 1;
+            }
         }
         for b in 1..=balls {
             owned[b] += owned[b - 1];
             offsets[b] += offsets[b - 1];
         }
         let mut fill = offsets.clone();
-        let mut incoming = vec![0u32; pairs.len()];
-        for (k, &(_, j)) in pairs.iter().enumerate() {
-            incoming[fill[j as usize] as usize] = k as u32;
-            fill[j as usize] += 1;
+        let mut foreign = vec![0u32; offsets[balls] as usize];
+        for (k, &(i, j)) in pairs.iter().enumerate() {
+            if across(i, j) {
+                foreign[fill[j as usize] as usize] = k as u32;
+                fill[j as usize] += 1;
+            }
         }
         Adjacency {
             owned,
             offsets,
-            incoming,
+            foreign,
         }
+    }
+
+    /// The contacts whose side 1 lies in `balls` (a run of the list).
+    fn owned_by(&self, balls: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        self.owned_from(balls.start)..self.owned_from(balls.end)
     }
 
     /// Where the contacts of balls `ball..` start (the list's length past the last ball).
@@ -369,9 +391,9 @@ impl Adjacency {
     }
 
     #[inline(always)]
-    pub fn incoming(&self, ball: usize) -> &[u32] {
+    pub fn foreign(&self, ball: usize) -> &[u32] {
         match (self.offsets.get(ball), self.offsets.get(ball + 1)) {
-            (Some(&a), Some(&b)) => &self.incoming[a as usize..b as usize],
+            (Some(&a), Some(&b)) => &self.foreign[a as usize..b as usize],
             _ => &[],
         }
     }
@@ -778,53 +800,81 @@ pub struct BallSums<'a, S: Space> {
 /// whose force or moment is not finite.
 ///
 /// On one thread the lists are read straight through, each share added to its ball, so the outputs stream
-/// from memory and only the sums, a few bytes a ball, are read back at random; on more, each ball reads its
-/// own shares through the adjacency, so no two threads add to one ball. Either way a ball adds its shares
-/// list by list in contact order: the sums have the same bits for any thread count.
+/// from memory and only the sums, a few bytes a ball, are read back at random. On more, the balls go in
+/// blocks ([`gather_block`]), one thread to a block: for each list, each ball of the block first reads its
+/// shares from earlier blocks through the adjacency, then the block's own contacts are read straight through
+/// and the shares whose second ball is in the block added, so no two threads add to one ball and most
+/// outputs still stream. Either way a ball adds its shares list by list in contact order (a list is sorted by
+/// side 1, so earlier blocks' contacts come first): the sums have the same bits for any thread count.
 pub fn gather<S: Space>(
     lists: &[Outputs<S>],
     walls: &WallContacts<S>,
     sums: BallSums<S>,
 ) -> Option<usize> {
     let streamed = rayon::current_num_threads() == 1;
-    if streamed {
-        for list in lists {
-            for (&(_, j), o) in list.pairs.iter().zip(list.out) {
-                sums.force[j as usize] += o.force;
-                sums.moment[j as usize] += o.moment;
-            }
-        }
-    }
+    let width = if streamed {
+        sums.force.len().max(1)
+    } else {
+        gather_block(sums.force.len())
+    };
     sums.force
-        .par_iter_mut()
-        .zip(sums.moment.par_iter_mut())
+        .par_chunks_mut(width)
+        .zip(sums.moment.par_chunks_mut(width))
         .enumerate()
-        .with_min_len(GRAIN)
-        .filter_map(|(i, (force, moment))| {
-            let (mut f, mut m) = (*force, *moment);
-            if !streamed {
-                for list in lists {
-                    for &k in list.adjacency.incoming(i) {
-                        let o = &list.out[k as usize];
-                        f += o.force;
-                        m += o.moment;
-                    }
+        .filter_map(|(block, (force, moment))| {
+            let first = block * width;
+            for list in lists {
+                add_shares(list, first, !streamed, force, moment);
+            }
+            let mut fault = None;
+            for (d, (f, m)) in force.iter_mut().zip(moment.iter_mut()).enumerate() {
+                for k in walls.of(first + d) {
+                    let o = &walls.out.nxt[k];
+                    *f -= o.force;
+                    *m += o.moment1;
+                }
+                if fault.is_none() && !(f.is_finite() && m.is_finite()) {
+                    fault = Some(first + d);
                 }
             }
-            for k in walls.of(i) {
-                let o = &walls.out.nxt[k];
-                f -= o.force;
-                m += o.moment1;
-            }
-            *force = f;
-            *moment = m;
-            (!(f.is_finite() && m.is_finite())).then_some(i)
+            fault
         })
         .min()
 }
 
-/// Adds the stiffness of every contact of `list` (in `states`) to its balls' sums, each ball in its contacts'
-/// order.
+/// Adds to the sums of the balls from `first` on what `list` puts on them as side 2: the shares from earlier
+/// gather blocks through the adjacency when `foreign` (not when the balls are all of them), then, in list
+/// order, those of the balls' own contacts.
+fn add_shares<S: Space>(
+    list: &Outputs<S>,
+    first: usize,
+    foreign: bool,
+    force: &mut [S::V],
+    moment: &mut [S::A],
+) {
+    let a = list.adjacency;
+    let balls = first..first + force.len();
+    if foreign {
+        for (d, (f, m)) in force.iter_mut().zip(moment.iter_mut()).enumerate() {
+            for &k in a.foreign(first + d) {
+                let o = &list.out[k as usize];
+                *f += o.force;
+                *m += o.moment;
+            }
+        }
+    }
+    let own = a.owned_by(balls.clone());
+    for (&(_, j), o) in list.pairs[own.clone()].iter().zip(&list.out[own]) {
+        let d = j as usize - first;
+        if let (Some(f), Some(m)) = (force.get_mut(d), moment.get_mut(d)) {
+            *f += o.force;
+            *m += o.moment;
+        }
+    }
+}
+
+/// Adds the stiffness of every contact of `list` (in `states`) to its balls' sums, each ball its own contacts
+/// and then, in list order, those it is side 2 of, block by block as the gather goes.
 pub fn add_stiffness<S: Space, M: PairModel<S>>(
     sums: &mut [BallStiffness],
     list: &PairContacts<M::State, S>,
@@ -832,14 +882,30 @@ pub fn add_stiffness<S: Space, M: PairModel<S>>(
     model: &M,
     balls: &BallView<S>,
 ) {
-    sums.par_iter_mut()
+    let a = &list.adjacency;
+    let width = gather_block(sums.len());
+    let of = |k: usize| {
+        let pair = (list.pairs[k].0 as usize, list.pairs[k].1 as usize);
+        (pair, model.stiffness(k, pair, balls, &states[k]))
+    };
+    sums.par_chunks_mut(width)
         .enumerate()
-        .with_min_len(GRAIN)
-        .for_each(|(i, sum)| {
-            let a = &list.adjacency;
-            for k in a.owned(i).chain(a.incoming(i).iter().map(|&k| k as usize)) {
-                let pair = (list.pairs[k].0 as usize, list.pairs[k].1 as usize);
-                sum.add(model.stiffness(k, pair, balls, &states[k]), balls.radius[i]);
+        .for_each(|(block, sums)| {
+            let first = block * width;
+            for (d, sum) in sums.iter_mut().enumerate() {
+                let i = first + d;
+                for k in a.owned(i) {
+                    sum.add(of(k).1, balls.radius[i]);
+                }
+                for &k in a.foreign(i) {
+                    sum.add(of(k as usize).1, balls.radius[i]);
+                }
+            }
+            for k in a.owned_by(first..first + sums.len()) {
+                let ((_, j), s) = of(k);
+                if let Some(sum) = sums.get_mut(j - first) {
+                    sum.add(s, balls.radius[j]);
+                }
             }
         });
 }
@@ -901,6 +967,6 @@ persist!([S: Space] ContactOut<S> { force, moment1, moment2 });
 persist!([S: Space] SecondOut<S> { force, moment });
 persist!([] BallStiffness { kt, kr });
 persist!([T: Persist] Buffered<T> { cur, nxt });
-persist!([] Adjacency { owned, offsets, incoming });
+persist!([] Adjacency { owned, offsets, foreign });
 persist!([St: Persist, S: Space] PairContacts<St, S> { pairs, state, out, adjacency });
 persist!([S: Space] WallContacts<S> { ball, wall, state, out, offsets });

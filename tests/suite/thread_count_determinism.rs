@@ -4,7 +4,9 @@
 //!
 //! The scene: a few thousand balls of random radii on a jittered lattice in a box of walls, under gravity and
 //! shaken by small random velocities, with parallel bonds between near neighbours whose strengths are low enough
-//! that some break. More balls than two grains of the parallel loops (512), so the loops really split. The same
+//! that some break. More balls than two grains of the parallel loops (512), so the loops really split, and the
+//! gather on more than one thread reads the shares of contacts across its blocks (512 balls at this size)
+//! through the adjacency and streams the rest. The same
 //! scene once more with an MSJCM joint across its middle under Joint Sides Checking: smooth-joint contacts
 //! forming and parting as the balls are shaken, and each joint's mean contact stress summed every step.
 
