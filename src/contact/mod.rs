@@ -886,7 +886,7 @@ pub fn add_stiffness<S: Space, M: PairModel<S>>(
     let width = gather_block(sums.len());
     let of = |k: usize| {
         let pair = (list.pairs[k].0 as usize, list.pairs[k].1 as usize);
-        (pair, model.stiffness(k, pair, balls, &states[k]))
+        model.stiffness(k, pair, balls, &states[k])
     };
     sums.par_chunks_mut(width)
         .enumerate()
@@ -895,16 +895,16 @@ pub fn add_stiffness<S: Space, M: PairModel<S>>(
             for (d, sum) in sums.iter_mut().enumerate() {
                 let i = first + d;
                 for k in a.owned(i) {
-                    sum.add(of(k).1, balls.radius[i]);
+                    sum.add(of(k), balls.radius[i]);
                 }
                 for &k in a.foreign(i) {
-                    sum.add(of(k as usize).1, balls.radius[i]);
+                    sum.add(of(k as usize), balls.radius[i]);
                 }
             }
             for k in a.owned_by(first..first + sums.len()) {
-                let ((_, j), s) = of(k);
+                let j = list.pairs[k].1 as usize;
                 if let Some(sum) = sums.get_mut(j - first) {
-                    sum.add(s, balls.radius[j]);
+                    sum.add(of(k), balls.radius[j]);
                 }
             }
         });
