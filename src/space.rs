@@ -276,11 +276,12 @@ pub fn unit<V: Vector>(k: usize) -> V {
 }
 
 /// Carries a stored shear vector into the contact plane of normal `n` after the plane and its contact turned
-/// by the small rotation `turn` in the step (the old normal's turn onto `n` and the rigid spin about it), then
-/// restores its length (PFC's "rotate with the contact plane"; the projection keeps it in the plane, the
-/// rescale keeps rounding from shrinking it).
+/// by the small rotation `turn` in the step, then restores its length (PFC's "rotate with the contact plane";
+/// the projection keeps it in the plane, the rescale keeps rounding from shrinking it). The kernel turns by
+/// the rigid spin alone ([`project_shear`]); the tests below also turn by the old normal's turn onto `n`, to
+/// check the projection against that rotation.
 #[inline(always)]
-pub fn carry_shear<S: Space>(fs: S::V, n: S::V, turn: S::A) -> S::V {
+fn carry_shear<S: Space>(fs: S::V, n: S::V, turn: S::A) -> S::V {
     let len2 = fs.norm2();
     if len2 == 0.0 {
         return fs;
@@ -301,9 +302,10 @@ pub fn carry_shear<S: Space>(fs: S::V, n: S::V, turn: S::A) -> S::V {
     }
 }
 
-/// [`carry_shear`] without the old normal: the vector is projected into the new plane and its length
-/// restored (LAMMPS's granular history). That turns it with the plane to first order in the plane's turn in
-/// one step, which is what the rotation by `n_old x n` does too; in 2D the two agree exactly.
+/// Carries a stored shear vector into the contact plane of normal `n` without the old normal: turned by the
+/// rigid spin `spin_dt` about `n`, projected into the new plane and its length restored (LAMMPS's granular
+/// history). That turns it with the plane to first order in the plane's turn in one step, which is what the
+/// rotation by `n_old x n` does too; in 2D the two agree exactly.
 #[inline(always)]
 pub fn project_shear<S: Space>(fs: S::V, n: S::V, spin_dt: S::A) -> S::V {
     carry_shear::<S>(fs, n, S::twist(spin_dt, n))

@@ -252,13 +252,15 @@ impl BondGeometry {
         }
     }
 
-    /// Translational and purely rotational stiffness the bond adds to each ball, for the critical timestep.
-    pub fn stiffness<S: Space>(&self) -> (f64, f64) {
+    /// The translational, shear and purely rotational stiffness the bond adds to each ball, for the critical
+    /// timestep.
+    pub fn stiffness<S: Space>(&self) -> Stiffness {
         let s = self.section::<S>();
-        (
-            self.kn * s.area + self.ks * s.area,
-            self.kn * s.inertia + self.ks * s.polar,
-        )
+        Stiffness {
+            kt: self.kn * s.area + self.ks * s.area,
+            ks: self.ks * s.area,
+            kr: self.kn * s.inertia + self.ks * s.polar,
+        }
     }
 }
 
@@ -378,13 +380,7 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
         if !self.intact[k] {
             return Stiffness::default();
         }
-        let g = &self.geometry[k];
-        let (kt, kr) = g.stiffness::<S>();
-        Stiffness {
-            kt,
-            ks: g.ks * g.section::<S>().area,
-            kr,
-        }
+        self.geometry[k].stiffness::<S>()
     }
 }
 
