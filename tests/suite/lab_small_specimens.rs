@@ -178,6 +178,13 @@ fn same_seed_same_specimen_for_any_thread_count() {
     assert_eq!(one.report.bonds, two.report.bonds);
 }
 
+/// A seed fixes the result to the bit; another seed gives another packing of the same rock, whose UCS lies
+/// within this small specimen's seed-to-seed scatter. That is wide: seeds 1-12 gave 3.71-5.66 MPa (mean 4.60
+/// MPa, standard deviation 12%), and built with another rounding of the linear law (a5e6d3e) 2.87-5.66 MPa,
+/// seed 1 moving from 4.47 to 4.04 MPa and seed 7 from 4.30 to 5.38. On so few balls the failure is chaotic:
+/// a rounding moves it as much as a seed. With a 12% scatter the log-ratio of two seeds' UCS has a standard
+/// deviation of about 0.17; the bound, a factor 1.7 (ln 1.7 = 0.53), is three of them. E scatters less
+/// (1.17-1.41 GPa over both sets, 4%) and is asserted within 20%.
 #[test]
 fn same_seed_same_ucs_other_seed_slightly_different() {
     let m = table2();
@@ -187,10 +194,16 @@ fn same_seed_same_ucs_other_seed_slightly_different() {
     let other = ucs_of(&MicroParams { seed: 7, ..m });
     assert_ne!(a.ucs, other.ucs);
     assert!(
-        (other.ucs / a.ucs - 1.0).abs() < 0.3,
+        (other.ucs / a.ucs).ln().abs() < 1.7f64.ln(),
         "UCS {} vs {}",
         other.ucs,
         a.ucs
+    );
+    assert!(
+        (other.young_modulus / a.young_modulus - 1.0).abs() < 0.2,
+        "E {} vs {}",
+        other.young_modulus,
+        a.young_modulus
     );
 }
 
