@@ -14,7 +14,7 @@ use crate::ball::{BallSpec, Balls, Fixity};
 use crate::checkpoint::{Persist, Reader};
 use crate::contact::linear::{LinearPairs, LinearParams, LinearState, TooDeep};
 use crate::contact::parallel_bond::{
-    BondFailure, BondPairs, BondParams, BondState, Bonds, BreakMode,
+    BondEvent, BondFailure, BondPairs, BondParams, BondState, BondStatus, Bonds, BreakMode,
 };
 use crate::contact::smooth_joint::{entry_closures, JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
@@ -188,6 +188,9 @@ struct Lists<S: Space> {
     joints: PairContacts<SmoothJointState<S>, S>,
     walls: WallContacts<S>,
     reference: Vec<S::V>,
+    /// The bonds' status once the build has handed the broken bonds' contacts to the linear list; none if
+    /// there were none to hand over.
+    bond_status: Option<Vec<BondStatus>>,
 }
 
 pub struct World<S: Space> {
@@ -648,7 +651,10 @@ impl<S: Space> World<S> {
 
     fn finish_bonds(&mut self) {
         // The passes run ball by ball over a list sorted by pair.
-        self.bonds.remap(self.balls.len(), Some, true);
+        let n = self.balls.len();
+        self.bonds.remap(n, Some, true);
+        let rest = self.bonds.take_contacts(&self.linear);
+        self.linear = self.linear.rebuilt(n, rest, |_, _| LinearState::default());
         self.stale = true;
     }
 
@@ -764,20 +770,46 @@ impl<S: Space> World<S> {
         &self.breaks
     }
 
-    /// Ball-ball linear contacts that are touching: those that carry a force.
+    /// Ball-ball linear contacts that are touching (those of the linear list that carry a force, and those of
+    /// bonded pairs whose balls overlap), in pair order.
     pub fn contacts(&self) -> impl Iterator<Item = ContactReport<S>> + '_ {
         let l = &self.linear;
-        (0..l.len())
+        let listed = (0..l.len())
             .filter(|&k| carries(&l.out.cur[k]))
-            .map(|k| self.report(l.pairs[k], &l.out.cur[k]))
+            .map(|k| (l.pairs[k], l.out.cur[k].force));
+        let bonded = self
+            .bond_forces()
+            .filter_map(|(pair, (contact, _))| contact.map(|f| (pair, f)));
+        let mut all: Vec<_> = listed.chain(bonded).collect();
+        all.sort_unstable_by_key(|c| c.0);
+        all.into_iter().map(|(pair, f)| self.report(pair, f))
     }
 
-    fn report(&self, (i, j): (u32, u32), out: &SecondOut<S>) -> ContactReport<S> {
+    /// Each bond slot's pair with the forces on its second ball of its linear contact (while touching) and of
+    /// its bond (while intact), in the committed state.
+    #[allow(clippy::type_complexity)]
+    fn bond_forces(&self) -> impl Iterator<Item = ((u32, u32), (Option<S::V>, Option<S::V>))> + '_ {
+        let contact = LinearPairs::new(&self.settings.linear);
+        let c = &self.bonds.contacts;
+        (0..c.len()).map(move |k| {
+            let model = BondPairs {
+                geometry: &self.bonds.geometry,
+                status: &self.bonds.status,
+                contact: &contact,
+            };
+            let (i, j) = c.pairs[k];
+            let pair = (i as usize, j as usize);
+            let forces = model.forces(k, pair, &self.balls.view(), &c.state.cur[k]);
+            (c.pairs[k], forces)
+        })
+    }
+
+    fn report(&self, (i, j): (u32, u32), force: S::V) -> ContactReport<S> {
         let b = &self.balls;
         let (i, j) = (i as usize, j as usize);
         ContactReport {
             balls: (b.id[i], b.id[j]),
-            force: out.force,
+            force,
             // Every model's force acts halfway across the gap on the line of centres.
             point: b.view().pair(i, j).point,
         }
@@ -793,15 +825,16 @@ impl<S: Space> World<S> {
     }
 
     pub fn contact_count(&self) -> usize {
-        self.linear.out.cur.iter().filter(|o| carries(o)).count()
+        let listed = self.linear.out.cur.iter().filter(|o| carries(o)).count();
+        listed + self.bond_forces().filter(|f| f.1 .0.is_some()).count()
     }
 
     /// Intact bonds with their force on the second ball.
     pub fn bonds(&self) -> impl Iterator<Item = (ContactReport<S>, BondState<S>)> + '_ {
         let c = &self.bonds.contacts;
-        (0..c.len())
-            .filter(|&k| self.bonds.intact[k])
-            .map(|k| (self.report(c.pairs[k], &c.out.cur[k]), c.state.cur[k]))
+        self.bond_forces()
+            .zip(&c.state.cur)
+            .filter_map(|((pair, (_, bond)), s)| bond.map(|f| (self.report(pair, f), s.bond)))
     }
 
     pub fn bond_count(&self) -> usize {
@@ -842,7 +875,7 @@ impl<S: Space> World<S> {
         let (x, r) = (&self.balls.position, &self.balls.radius);
         let k = self.joints.add(joint, x, r)? as usize;
         let bonded: std::collections::HashMap<(u32, u32), usize> = (0..self.bonds.contacts.len())
-            .filter(|&b| self.bonds.intact[b])
+            .filter(|&b| self.bonds.runs_contact(b))
             .map(|b| (self.bonds.contacts.pairs[b], b))
             .collect();
         let mut candidates: Vec<(u32, u32)> = self.linear.pairs.clone();
@@ -856,7 +889,8 @@ impl<S: Space> World<S> {
                 continue;
             };
             let bond = bonded.get(&p).copied();
-            taken.push((p, self.joints.contact(&a, bond.is_some())));
+            let glued = bond.is_some_and(|b| self.bonds.is_intact(b));
+            taken.push((p, self.joints.contact(&a, glued)));
             if let Some(b) = bond {
                 self.bonds.retire(b);
             }
@@ -889,7 +923,7 @@ impl<S: Space> World<S> {
             let r = self.balls.radius[i as usize].min(self.balls.radius[j as usize]);
             let area = S::bond_section(p.radius_multiplier * r).area;
             JointContactReport {
-                contact: self.report(c.pairs[k], &c.out.cur[k]),
+                contact: self.report(c.pairs[k], c.out.cur[k].force),
                 joint: s.joint as usize,
                 normal: s.normal,
                 area,
@@ -955,7 +989,7 @@ impl<S: Space> World<S> {
             }
         }
         let bonds = self.bonds.contacts.len();
-        if self.bonds.geometry.len() != bonds || self.bonds.intact.len() != bonds {
+        if self.bonds.geometry.len() != bonds || self.bonds.status.len() != bonds {
             return Err(inconsistent("bond geometry"));
         }
         if !self.joints.is_consistent() {
@@ -992,21 +1026,20 @@ impl<S: Space> World<S> {
     /// Touching contacts of each ball (ball-ball, intact bonds, loaded smooth joints, walls), by ball index.
     pub fn contacts_per_ball(&self) -> Vec<u32> {
         let mut count = vec![0u32; self.balls.len()];
-        let c = &self.bonds.contacts;
-        let bonded: HashSet<(u32, u32)> = (0..c.len())
-            .filter(|&k| self.bonds.intact[k])
-            .map(|k| c.pairs[k])
-            .collect();
+        // A bonded pair counts once, touching or not; its slot runs its linear contact.
+        let bonded = self
+            .bond_forces()
+            .filter(|(_, (contact, bond))| contact.is_some() || bond.is_some())
+            .map(|f| f.0);
         let l = &self.linear;
-        let linear_only = (0..l.len())
+        let linear = (0..l.len())
             .filter(|&k| carries(&l.out.cur[k]))
-            .map(|k| l.pairs[k])
-            .filter(|p| !bonded.contains(p));
+            .map(|k| l.pairs[k]);
         let j = &self.joints.contacts;
         let joints = (0..j.len())
             .filter(|&k| j.state.cur[k].normal_force != 0.0)
             .map(|k| j.pairs[k]);
-        for (a, b) in linear_only.chain(bonded.iter().copied()).chain(joints) {
+        for (a, b) in linear.chain(bonded).chain(joints) {
             count[a as usize] += 1;
             count[b as usize] += 1;
         }
@@ -1033,16 +1066,16 @@ impl<S: Space> World<S> {
             .map(|&i| (b.force[i] + b.external_force[i] + self.settings.gravity * b.mass[i]).norm())
             .sum::<f64>()
             / free.len().max(1) as f64;
-        // A contact touches while it carries a force.
-        let pairs = [
-            &self.linear.out.cur,
-            &self.bonds.contacts.out.cur,
-            &self.joints.contacts.out.cur,
-        ];
+        // A contact touches while it carries a force; a bonded pair's linear contact and bond count apart.
+        let pairs = [&self.linear.out.cur, &self.joints.contacts.out.cur];
+        let bonded = self
+            .bond_forces()
+            .flat_map(|(_, (contact, bond))| contact.into_iter().chain(bond));
         let (sum, n) = pairs
             .into_iter()
             .flatten()
             .map(|o| o.force)
+            .chain(bonded)
             .chain(self.wall_contacts.out.cur.iter().map(|o| o.force))
             .map(|f| f.norm())
             .filter(|&f| f > 0.0)
@@ -1256,6 +1289,8 @@ impl<S: Space> World<S> {
             radius: &self.balls.radius,
             mass: &self.balls.mass,
         };
+        // A build's hand-over applies from this step on, and is kept only if the step commits.
+        let handed_status = lists.as_mut().and_then(|l| l.bond_status.take());
         let (linear, joint_contacts, wall_contacts) = match lists.as_mut() {
             Some(l) => (&mut l.linear, &mut l.joints, &mut l.walls),
             None => (
@@ -1264,17 +1299,38 @@ impl<S: Space> World<S> {
                 &mut self.wall_contacts,
             ),
         };
+        let bond_status = handed_status.as_deref().unwrap_or(&self.bonds.status);
         let linear_model = LinearPairs::new(&self.settings.linear);
         let mut sums = BallSums {
             force: &mut self.scratch.force,
             moment: &mut self.scratch.moment,
         };
+        let bond_model = BondPairs {
+            geometry: &self.bonds.geometry,
+            status: bond_status,
+            contact: &linear_model,
+        };
+        let mut failures = vec![];
         let fault = pair_pass(&view, linear, &linear_model, dt, &mut sums)
             .first()
             .map(|&(k, TooDeep { overlap })| (linear.pairs[k].0, linear.pairs[k].1, overlap))
             .or_else(|| {
                 wall_pass(&view, &self.walls, wall_contacts, dt)
                     .map(|(k, overlap)| (wall_contacts.ball[k], u32::MAX, overlap))
+            })
+            .or_else(|| {
+                let events = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
+                let bonded = &self.bonds.contacts.pairs;
+                let mut deep = None;
+                for (k, event) in events {
+                    match event {
+                        BondEvent::Broke(f) => failures.push((k, f)),
+                        BondEvent::TooDeep(TooDeep { overlap }) => {
+                            deep = deep.or(Some((bonded[k].0, bonded[k].1, overlap)))
+                        }
+                    }
+                }
+                deep
             });
         if let Some((i, j, overlap)) = fault {
             let what = if j == u32::MAX {
@@ -1290,11 +1346,6 @@ impl<S: Space> World<S> {
             };
             return Err(Error::Unstable { step, what });
         }
-        let bond_model = BondPairs {
-            geometry: &self.bonds.geometry,
-            intact: &self.bonds.intact,
-        };
-        let failures = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
         let joint_model = JointPairs {
             params: &self.joints.params,
             rest_positions: &self.joints.rest_positions,
@@ -1394,9 +1445,12 @@ impl<S: Space> World<S> {
         if !failures.is_empty() {
             self.stiffness = None;
         }
+        if let Some(status) = handed_status {
+            self.bonds.status = status;
+        }
         for (k, BondFailure { failure, point }) in failures {
             let pair = self.bonds.contacts.pairs[k];
-            self.bonds.intact[k] = false;
+            self.bonds.status[k] = BondStatus::Broken;
             self.log_break(step, time, pair, failure, point, false);
         }
         for (pair, BondFailure { failure, point }) in joint_breaks {
@@ -1464,10 +1518,13 @@ impl<S: Space> World<S> {
         let r = &self.balls.radius;
         let n = x.len();
         let pairs = near_pairs::<S>(x, r, self.skin)?;
-        let (linear_pairs, joint_pairs) = self.split_by_model(pairs);
-        let linear = self
-            .linear
-            .rebuilt(n, linear_pairs, |_, _| LinearState::default());
+        let (pairs, handed, bond_status) = self.bonds.hand_over(pairs);
+        let (linear_pairs, joint_pairs) = self.split_by_model(pairs, &handed);
+        let linear = self.linear.rebuilt(n, linear_pairs, |i, j| {
+            handed
+                .binary_search_by_key(&(i, j), |h| h.0)
+                .map_or_else(|_| LinearState::default(), |h| handed[h].1)
+        });
         // A step writes every output before anything reads it, so the joints need only their states.
         let joints = PairContacts::from_sorted(n, joint_pairs);
         let mut wall_pairs = vec![];
@@ -1486,22 +1543,25 @@ impl<S: Space> World<S> {
             joints,
             walls,
             reference: x.clone(),
+            bond_status,
         })
     }
 
-    /// Stage 4's model assignment: a listed pair keeps its model; only a new pair goes through the joint rule
-    /// (with its new state), and a scene without joints skips it.
+    /// Stage 4's model assignment: a listed pair keeps its model (a contact a broken bond's slot `handed` over
+    /// is a listed linear one); only a new pair goes through the joint rule (with its new state), and a scene
+    /// without joints skips it.
     #[allow(clippy::type_complexity)]
     fn split_by_model(
         &self,
         pairs: Vec<(u32, u32)>,
+        handed: &[((u32, u32), LinearState<S>)],
     ) -> (Vec<(u32, u32)>, Vec<((u32, u32), SmoothJointState<S>)>) {
         if self.joints.is_empty() {
             return (pairs, vec![]);
         }
         let x = &self.scratch.position;
         let (old_linear, old_joint) = (&self.linear.pairs, &self.joints.contacts.pairs);
-        let (mut a, mut b) = (0, 0);
+        let (mut a, mut b, mut h) = (0, 0, 0);
         let (mut linear, mut joint) = (vec![], vec![]);
         for p in pairs {
             while a < old_linear.len() && old_linear[a] < p {
@@ -1510,7 +1570,11 @@ impl<S: Space> World<S> {
             while b < old_joint.len() && old_joint[b] < p {
                 b += 1;
             }
-            if a < old_linear.len() && old_linear[a] == p {
+            while h < handed.len() && handed[h].0 < p {
+                h += 1;
+            }
+            let listed = a < old_linear.len() && old_linear[a] == p;
+            if listed || h < handed.len() && handed[h].0 == p {
                 linear.push(p);
             } else if b < old_joint.len() && old_joint[b] == p {
                 joint.push((p, self.joints.contacts.state.cur[b]));

@@ -2,7 +2,7 @@
 //! friction, optional normal and shear dashpots. Stiffnesses come from the deformability method,
 //! `k_n = E* A / L`, `k_s = k_n / kappa*`.
 
-use super::{BallView, Centres, ContactOut, ContactState, PairModel, Stiffness};
+use super::{BallView, Centres, ContactOut, ContactState, PairModel, PairMotion, Stiffness};
 use crate::error::{non_negative, positive, Result};
 use crate::space::{project_shear, Space, Vector};
 
@@ -232,6 +232,46 @@ impl LinearPairs {
         self.factors
             .law::<S>(ri.min(rj), ri + rj, balls.effective_mass(i, j))
     }
+
+    /// The contact of balls `i`, `j` in motion `m` (touching or not) from the last step's shear force `shear`:
+    /// its new state, its force on ball 2, and whether it has gone too deep. Also what a bonded pair's slot
+    /// runs for the pair's linear contact (see [`super::parallel_bond::Bonds`]).
+    #[inline(always)]
+    pub fn contact<S: Space>(
+        &self,
+        (i, j): (usize, usize),
+        balls: &BallView<S>,
+        m: &PairMotion<S>,
+        shear: S::V,
+        dt: f64,
+    ) -> (LinearState<S>, S::V, Option<TooDeep>) {
+        if m.gap >= 0.0 {
+            return (LinearState::default(), S::V::zero(), None);
+        }
+        let kin = Kinematics::<S> {
+            normal: m.normal,
+            gap: m.gap,
+            relative_velocity: m.relative_velocity,
+            mean_spin: m.mean_spin,
+        };
+        let (shear_force, force) = self.law((i, j), balls).update(shear, &kin, dt);
+        let r = balls.radius[i].min(balls.radius[j]);
+        (
+            LinearState { shear_force },
+            force,
+            (-m.gap > r).then_some(TooDeep { overlap: -m.gap }),
+        )
+    }
+
+    /// The stiffness of the contact of balls `pair`.
+    pub fn pair_stiffness<S: Space>(&self, pair: (usize, usize), balls: &BallView<S>) -> Stiffness {
+        let law = self.law(pair, balls);
+        Stiffness {
+            kt: law.stiffness(),
+            ks: law.ks,
+            kr: 0.0,
+        }
+    }
 }
 
 impl<S: Space> PairModel<S> for LinearPairs {
@@ -262,19 +302,11 @@ impl<S: Space> PairModel<S> for LinearPairs {
             return (LinearState::default(), ContactOut::default(), None);
         }
         let m = balls.motion(i, j, Centres::along(d, dist2));
-        let kin = Kinematics::<S> {
-            normal: m.normal,
-            gap: m.gap,
-            relative_velocity: m.relative_velocity,
-            mean_spin: m.mean_spin,
-        };
-        let (shear_force, force) = self.law((i, j), balls).update(old.shear_force, &kin, dt);
-        let out = ContactOut::on_centre_line(force, m.normal, m.arms);
-        let r = balls.radius[i].min(balls.radius[j]);
+        let (state, force, deep) = self.contact((i, j), balls, &m, old.shear_force, dt);
         (
-            LinearState { shear_force },
-            out,
-            (-m.gap > r).then_some(TooDeep { overlap: -m.gap }),
+            state,
+            ContactOut::on_centre_line(force, m.normal, m.arms),
+            deep,
         )
     }
 
@@ -285,12 +317,7 @@ impl<S: Space> PairModel<S> for LinearPairs {
         balls: &BallView<S>,
         _state: &LinearState<S>,
     ) -> Stiffness {
-        let law = self.law(pair, balls);
-        Stiffness {
-            kt: law.stiffness(),
-            ks: law.ks,
-            kr: 0.0,
-        }
+        self.pair_stiffness(pair, balls)
     }
 }
 

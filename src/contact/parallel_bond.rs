@@ -2,9 +2,14 @@
 //! glued between two balls, in parallel with their linear contact. It carries force and moment, and breaks in
 //! tension when `sigma = -F_n/A + |M_b| Rbar / I >= sigma_c`, or in shear when
 //! `tau = |F_s|/A + |M_t| Rbar / J >= c + (F_n / A) tan(phi)`.
+//!
+//! A bonded pair's slot also runs the pair's linear contact, so the pass works out the pair's geometry and
+//! motion once for both models (see [`Bonds`]).
 
+use super::linear::{LinearPairs, LinearState, TooDeep};
 use super::{
-    BallView, Centres, ContactOut, ContactState, PairContacts, PairModel, SecondOut, Stiffness,
+    BallView, Centres, ContactOut, ContactState, PairContacts, PairModel, PairMotion, SecondOut,
+    Stiffness,
 };
 use crate::error::{non_negative, positive, Error, Result};
 use crate::memory::held;
@@ -115,12 +120,6 @@ pub struct BondState<S: Space> {
     pub bending: S::A,
 }
 
-impl<S: Space> ContactState for BondState<S> {
-    fn relaxed(self) -> Self {
-        BondState::default()
-    }
-}
-
 /// Seen from the other ball, force and couple on "side 2" change sign; the normal force and the twist about
 /// the (reversed) normal stay as they are.
 impl<S: Space> super::Sided for BondState<S> {
@@ -132,6 +131,40 @@ impl<S: Space> super::Sided for BondState<S> {
             bending: -self.bending,
         }
     }
+}
+
+/// What a bond's slot carries from step to step: the bond's loads and the pair's linear contact.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BondedPair<S: Space> {
+    pub bond: BondState<S>,
+    pub contact: LinearState<S>,
+}
+
+impl<S: Space> ContactState for BondedPair<S> {
+    fn relaxed(self) -> Self {
+        BondedPair::default()
+    }
+}
+
+impl<S: Space> super::Sided for BondedPair<S> {
+    fn swapped(self) -> Self {
+        BondedPair {
+            bond: super::Sided::swapped(self.bond),
+            contact: super::Sided::swapped(self.contact),
+        }
+    }
+}
+
+/// What a bond's slot runs. A slot is never taken out of the list, so that bond indices do not move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BondStatus {
+    /// The bond and the pair's linear contact.
+    Intact,
+    /// The pair's linear contact alone, from the step the bond broke until the next neighbour-list build hands
+    /// the contact with its history to the linear list.
+    Broken,
+    /// Nothing: the pair's contact is the linear list's, or a joint's that replaced the bond.
+    Idle,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -264,21 +297,23 @@ impl BondGeometry {
     }
 }
 
-/// The parallel bonds of a scene: installed once, kept while intact (a broken bond's slot stays, idle, so bond
-/// indices do not move), with the parameters and the seeded draws for bonds installed from now on.
+/// The parallel bonds of a scene: installed once, with the parameters and the seeded draws for bonds installed
+/// from now on. A bonded pair's slot runs the pair's linear contact too, so the linear list leaves the pair out
+/// while its slot is not [`BondStatus::Idle`]; a broken bond's slot goes on running the contact until the next
+/// list build hands it over ([`Bonds::hand_over`]).
 #[derive(Clone, Debug, Default)]
 pub struct Bonds<S: Space> {
-    pub contacts: PairContacts<BondState<S>, S>,
+    pub contacts: PairContacts<BondedPair<S>, S>,
     pub geometry: Vec<BondGeometry>,
-    pub intact: Vec<bool>,
+    pub status: Vec<BondStatus>,
     pub params: Option<BondParams>,
     pub rng: Option<Rng>,
 }
 
-held!([S: Space] Bonds<S> { contacts, geometry, intact });
+held!([S: Space] Bonds<S> { contacts, geometry, status });
 
 impl<S: Space> Bonds<S> {
-    /// Bonds balls `i < j`; call [`PairContacts::index`] on the contacts once all are added.
+    /// Bonds balls `i < j`; put the list in order with [`Bonds::remap`] once all are added.
     pub fn install(&mut self, (i, j): (u32, u32), radius: &[f64]) -> Result<()> {
         let (Some(params), Some(rng)) = (self.params, self.rng.as_mut()) else {
             return Err(Error::invalid(
@@ -290,8 +325,8 @@ impl<S: Space> Bonds<S> {
         self.geometry
             .push(params.install(radius[i], radius[j], rng));
         self.contacts
-            .push((i as u32, j as u32), BondState::default());
-        self.intact.push(true);
+            .push((i as u32, j as u32), BondedPair::default());
+        self.status.push(BondStatus::Intact);
         Ok(())
     }
 
@@ -299,27 +334,106 @@ impl<S: Space> Bonds<S> {
     pub(crate) fn remap(&mut self, balls: usize, map: impl Fn(u32) -> Option<u32>, sorted: bool) {
         let kept = self.contacts.remap(balls, map, sorted);
         self.geometry = kept.iter().map(|&k| self.geometry[k]).collect();
-        self.intact = kept.iter().map(|&k| self.intact[k]).collect();
+        self.status = kept.iter().map(|&k| self.status[k]).collect();
     }
 
-    /// Takes bond `k` out of service without a break (a joint replaced it).
+    /// Takes slot `k` out of service without a break (a joint replaced the bond, or took the pair).
     pub(crate) fn retire(&mut self, k: usize) {
-        self.intact[k] = false;
-        self.contacts.state.cur[k] = BondState::default();
+        self.status[k] = BondStatus::Idle;
+        self.contacts.state.cur[k] = BondedPair::default();
         self.contacts.out.cur[k] = SecondOut::default();
         self.contacts.state.sync();
         self.contacts.out.sync();
     }
 
+    pub fn is_intact(&self, k: usize) -> bool {
+        self.status[k] == BondStatus::Intact
+    }
+
     pub fn intact_count(&self) -> usize {
-        self.intact.iter().filter(|&&ok| ok).count()
+        self.status
+            .iter()
+            .filter(|&&s| s == BondStatus::Intact)
+            .count()
+    }
+
+    /// The slots of bonds just installed take over their pairs' contacts from `linear`, with their history;
+    /// returns the pairs `linear` keeps.
+    pub(crate) fn take_contacts(
+        &mut self,
+        linear: &PairContacts<LinearState<S>, S>,
+    ) -> Vec<(u32, u32)> {
+        let c = &mut self.contacts;
+        let (mut k, mut rest) = (0, vec![]);
+        for (l, &p) in linear.pairs.iter().enumerate() {
+            while k < c.len() && c.pairs[k] < p {
+                k += 1;
+            }
+            if k < c.len() && c.pairs[k] == p && self.status[k] != BondStatus::Idle {
+                c.state.cur[k].contact = linear.state.cur[l];
+            } else {
+                rest.push(p);
+            }
+        }
+        c.state.sync();
+        rest
+    }
+
+    /// Whether slot `k` runs the contact of its pair (the linear list leaves the pair out).
+    pub fn runs_contact(&self, k: usize) -> bool {
+        self.status[k] != BondStatus::Idle
+    }
+
+    /// `pairs` (sorted) without those whose contact an intact bond's slot runs, and the linear contacts of the
+    /// broken bonds, sorted, which a list build hands to the linear list with their history: their slots are
+    /// idle in `status` from then on (which the build keeps until its step commits). None of this without
+    /// bonds, or without broken ones.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn hand_over(
+        &self,
+        pairs: Vec<(u32, u32)>,
+    ) -> (
+        Vec<(u32, u32)>,
+        Vec<((u32, u32), LinearState<S>)>,
+        Option<Vec<BondStatus>>,
+    ) {
+        if self.contacts.is_empty() {
+            return (pairs, vec![], None);
+        }
+        let c = &self.contacts;
+        let broken: Vec<usize> = (0..c.len())
+            .filter(|&k| self.status[k] == BondStatus::Broken)
+            .collect();
+        let mut b = 0;
+        let kept = pairs
+            .into_iter()
+            .filter(|&p| {
+                while b < c.len() && c.pairs[b] < p {
+                    b += 1;
+                }
+                !(b < c.len() && c.pairs[b] == p && self.is_intact(b))
+            })
+            .collect();
+        if broken.is_empty() {
+            return (kept, vec![], None);
+        }
+        let handed = broken
+            .iter()
+            .map(|&k| (c.pairs[k], c.state.cur[k].contact))
+            .collect();
+        let mut status = self.status.clone();
+        for k in broken {
+            status[k] = BondStatus::Idle;
+        }
+        (kept, handed, Some(status))
     }
 }
 
-/// The pass's view of the bonds.
+/// The pass's view of the bonded pairs: the bonds, and the pairs' linear contacts.
 pub struct BondPairs<'a> {
     pub geometry: &'a [BondGeometry],
-    pub intact: &'a [bool],
+    pub status: &'a [BondStatus],
+    pub contact: &'a LinearPairs,
 }
 
 /// A bond that failed in this pass, where.
@@ -328,9 +442,86 @@ pub struct BondFailure<S: Space> {
     pub point: S::V,
 }
 
+/// What a bonded pair's update reports: its bond failed, or its linear contact went too deep.
+pub enum BondEvent<S: Space> {
+    Broke(BondFailure<S>),
+    TooDeep(TooDeep),
+}
+
+impl BondPairs<'_> {
+    /// The pair's linear contact and its bond, from the last step's `old`.
+    #[inline(always)]
+    fn run<S: Space>(
+        &self,
+        k: usize,
+        pair: (usize, usize),
+        balls: &BallView<S>,
+        m: &PairMotion<S>,
+        old: &BondedPair<S>,
+        dt: f64,
+    ) -> (BondedPair<S>, ContactOut<S>, Option<BondEvent<S>>) {
+        let (contact, contact_force, deep) =
+            self.contact
+                .contact(pair, balls, m, old.contact.shear_force, dt);
+        let deep = deep.map(BondEvent::TooDeep);
+        if self.status[k] == BondStatus::Broken {
+            let out = ContactOut::on_centre_line(contact_force, m.normal, m.arms);
+            let state = BondedPair {
+                bond: BondState::default(),
+                contact,
+            };
+            return (state, out, deep);
+        }
+        let kin = BondKinematics {
+            normal: m.normal,
+            relative_velocity: m.relative_velocity,
+            relative_spin: m.relative_spin,
+            mean_spin: m.mean_spin,
+        };
+        let u = self.geometry[k].update(&old.bond, &kin, dt);
+        let out =
+            ContactOut::on_centre_line(u.force + contact_force, m.normal, m.arms).coupled(u.couple);
+        let broke = u.failure.map(|failure| {
+            BondEvent::Broke(BondFailure {
+                failure,
+                point: m.point,
+            })
+        });
+        let state = BondedPair {
+            bond: u.state,
+            contact,
+        };
+        (state, out, deep.or(broke))
+    }
+
+    /// The forces on ball 2 of slot `k`'s linear contact (while its balls touch) and bond (while intact) in the
+    /// committed state `state`: the contact's is its law's over a step of no length.
+    pub fn forces<S: Space>(
+        &self,
+        k: usize,
+        (i, j): (usize, usize),
+        balls: &BallView<S>,
+        state: &BondedPair<S>,
+    ) -> (Option<S::V>, Option<S::V>) {
+        if self.status[k] == BondStatus::Idle {
+            return (None, None);
+        }
+        let m = balls.pair(i, j);
+        let contact = (m.gap < 0.0).then(|| {
+            self.contact
+                .contact((i, j), balls, &m, state.contact.shear_force, 0.0)
+                .1
+        });
+        let b = &state.bond;
+        let bond = (self.status[k] == BondStatus::Intact)
+            .then(|| m.normal * b.normal_force + b.shear_force);
+        (contact, bond)
+    }
+}
+
 impl<S: Space> PairModel<S> for BondPairs<'_> {
-    type State = BondState<S>;
-    type Event = BondFailure<S>;
+    type State = BondedPair<S>;
+    type Event = BondEvent<S>;
     const DYNAMIC_STIFFNESS: bool = false;
     /// The root and the division that start every bond's update.
     type Ahead = Centres<S>;
@@ -347,40 +538,40 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
         (i, j): (usize, usize),
         balls: &BallView<S>,
         centres: Centres<S>,
-        old: &BondState<S>,
+        old: &BondedPair<S>,
         dt: f64,
-    ) -> (BondState<S>, ContactOut<S>, Option<BondFailure<S>>) {
-        if !self.intact[k] {
-            return (BondState::default(), ContactOut::default(), None);
+    ) -> (BondedPair<S>, ContactOut<S>, Option<BondEvent<S>>) {
+        if self.status[k] == BondStatus::Idle {
+            return (BondedPair::default(), ContactOut::default(), None);
         }
         let m = balls.motion(i, j, centres);
-        let kin = BondKinematics {
-            normal: m.normal,
-            relative_velocity: m.relative_velocity,
-            relative_spin: m.relative_spin,
-            mean_spin: m.mean_spin,
-        };
-        let g = &self.geometry[k];
-        let u = g.update(old, &kin, dt);
-        let out = ContactOut::on_centre_line(u.force, m.normal, m.arms).coupled(u.couple);
-        let event = u.failure.map(|failure| BondFailure {
-            failure,
-            point: m.point,
-        });
-        (u.state, out, event)
+        self.run(k, (i, j), balls, &m, old, dt)
     }
 
+    /// The linear contact's stiffness while the slot runs it (as the linear list counts every listed pair,
+    /// touching or not), and the bond's while intact.
     fn stiffness(
         &self,
         k: usize,
-        _pair: (usize, usize),
-        _balls: &BallView<S>,
-        _state: &BondState<S>,
+        pair: (usize, usize),
+        balls: &BallView<S>,
+        _state: &BondedPair<S>,
     ) -> Stiffness {
-        if !self.intact[k] {
-            return Stiffness::default();
+        match self.status[k] {
+            BondStatus::Idle => Stiffness::default(),
+            BondStatus::Broken => self.contact.pair_stiffness(pair, balls),
+            BondStatus::Intact => {
+                let (c, b) = (
+                    self.contact.pair_stiffness(pair, balls),
+                    self.geometry[k].stiffness::<S>(),
+                );
+                Stiffness {
+                    kt: c.kt + b.kt,
+                    ks: c.ks + b.ks,
+                    kr: c.kr + b.kr,
+                }
+            }
         }
-        self.geometry[k].stiffness::<S>()
     }
 }
 
@@ -392,5 +583,7 @@ persist!([] BondParams {
 });
 persist!([] BondGeometry { rbar, kn, ks, tensile, cohesion, tan_friction });
 persist!([S: Space] BondState<S> { normal_force, shear_force, twist, bending });
+persist!([S: Space] BondedPair<S> { bond, contact });
 persist_tag!(BreakMode { Tension = 0, Shear = 1 });
-persist!([S: Space] Bonds<S> { contacts, geometry, intact, params, rng });
+persist_tag!(BondStatus { Intact = 0, Broken = 1, Idle = 2 });
+persist!([S: Space] Bonds<S> { contacts, geometry, status, params, rng });

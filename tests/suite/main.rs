@@ -7,6 +7,7 @@
 mod bad_input_refused;
 mod ball_removal_keeps_history;
 mod bond_breaks_at_strength;
+mod bonded_contact_history;
 mod c_abi_examples;
 mod cantilever_tip_deflection;
 mod checkpoint_restart;
