@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::checkpoint::{persist, Persist, Reader};
-use crate::contact::linear::{Kinematics, LinearLaw, LinearParams, WallState};
+use crate::contact::linear::{EffectiveMass, Kinematics, LinearLaw, LinearParams, WallState};
 use crate::contact::{BallView, ContactOut, Stiffness, WallContacts, GRAIN};
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::space::{Space, Vector};
@@ -219,7 +219,9 @@ pub(crate) fn wall_pass<S: Space>(
             let normal = -toward;
             let point = x + normal * (r + 0.5 * gap.min(r));
             let surface = view.velocity[b] + S::spin_cross(view.spin[b], point - x);
-            let law = w.contact.law::<S>(r, r, view.mass[b]);
+            let law = w
+                .contact
+                .law::<S>(r, r, EffectiveMass::of_ball(view.mass[b]));
             let kin = Kinematics::<S> {
                 normal,
                 gap,
@@ -247,7 +249,9 @@ fn wall_law<S: Space>(
 ) -> LinearLaw {
     let b = c.ball[k] as usize;
     let r = radius[b];
-    walls[c.wall[k] as usize].contact.law::<S>(r, r, mass[b])
+    walls[c.wall[k] as usize]
+        .contact
+        .law::<S>(r, r, EffectiveMass::of_ball(mass[b]))
 }
 
 /// The stiffness ball-wall contact `k` adds to its ball.

@@ -39,9 +39,9 @@ impl LinearParams {
     }
 
     /// The law for one contact: `r` the smaller radius, `length` = R1 + R2 (ball-ball) or R (ball-wall),
-    /// `mass` the contact's effective mass `m1 m2 / (m1 + m2)`.
+    /// `mass` the contact's effective mass.
     #[inline(always)]
-    pub fn law<S: Space>(&self, r: f64, length: f64, mass: f64) -> LinearLaw {
+    pub fn law<S: Space>(&self, r: f64, length: f64, mass: EffectiveMass) -> LinearLaw {
         self.factors().law::<S>(r, length, mass)
     }
 
@@ -49,42 +49,72 @@ impl LinearParams {
     pub fn factors(&self) -> LinearFactors {
         LinearFactors {
             params: *self,
+            per_ratio: 1.0 / self.stiffness_ratio,
             // A wall contact works these out for itself: skip the root there when there is no dashpot.
-            root_ratio: if self.shear_damping > 0.0 {
-                self.stiffness_ratio.sqrt()
+            shear_dashpot: if self.shear_damping > 0.0 {
+                self.shear_damping / self.stiffness_ratio.sqrt()
             } else {
-                1.0
+                0.0
             },
         }
     }
 }
 
-/// [`LinearParams`] with the root of the stiffness ratio, which the shear dashpot divides by. The law keeps
-/// the parameters' own divisions, so a pass gives the same bits as a contact worked out alone.
+/// A contact's effective mass as the fraction `num / den`: `m1 m2 / (m1 + m2)` between two balls, `m / 1`
+/// between a ball and a wall. Kept apart so that the law divides once for the stiffness and the dashpot.
+#[derive(Clone, Copy, Debug)]
+pub struct EffectiveMass {
+    pub num: f64,
+    pub den: f64,
+}
+
+impl EffectiveMass {
+    #[inline(always)]
+    pub fn between(m1: f64, m2: f64) -> Self {
+        EffectiveMass {
+            num: m1 * m2,
+            den: m1 + m2,
+        }
+    }
+
+    /// Against a wall, which does not move with the ball.
+    #[inline(always)]
+    pub fn of_ball(m: f64) -> Self {
+        EffectiveMass { num: m, den: 1.0 }
+    }
+}
+
+/// [`LinearParams`] with the reciprocal of the stiffness ratio and the shear dashpot's share of the critical
+/// damping, `beta_s / sqrt(kappa)`, so a contact's law multiplies where it would divide. Every law is worked
+/// out through these, so a pass gives the same bits as a contact worked out alone.
 #[derive(Clone, Copy, Debug)]
 pub struct LinearFactors {
     params: LinearParams,
-    root_ratio: f64,
+    per_ratio: f64,
+    shear_dashpot: f64,
 }
 
 impl LinearFactors {
     /// See [`LinearParams::law`].
     #[inline(always)]
-    pub fn law<S: Space>(&self, r: f64, length: f64, mass: f64) -> LinearLaw {
+    pub fn law<S: Space>(&self, r: f64, length: f64, mass: EffectiveMass) -> LinearLaw {
         let p = &self.params;
-        let kn = p.modulus * S::contact_area(r) / length;
-        let ks = kn / p.stiffness_ratio;
+        let stiffness = p.modulus * S::contact_area(r);
         // Most rock tests run without dashpots; skip the square root in the hot loop then. Both dashpots
-        // share it: `sqrt(m k_s) = sqrt(m k_n) / sqrt(kappa)`.
-        let (cn, cs) = if p.normal_damping > 0.0 || p.shear_damping > 0.0 {
-            let critical = 2.0 * (mass * kn).sqrt();
+        // share it, `sqrt(m k_s) = sqrt(m k_n) / sqrt(kappa)`, and `k_n = E A / L` and `m k_n` share one
+        // division.
+        let (kn, cn, cs) = if p.normal_damping > 0.0 || p.shear_damping > 0.0 {
+            let per = 1.0 / (length * mass.den);
+            let critical = 2.0 * (stiffness * mass.num * per).sqrt();
             (
+                stiffness * mass.den * per,
                 p.normal_damping * critical,
-                p.shear_damping * critical / self.root_ratio,
+                self.shear_dashpot * critical,
             )
         } else {
-            (0.0, 0.0)
+            (stiffness / length, 0.0, 0.0)
         };
+        let ks = kn * self.per_ratio;
         LinearLaw {
             kn,
             ks,

@@ -776,8 +776,8 @@ impl<S: Space> BallView<'_, S> {
     }
 
     #[inline(always)]
-    pub fn effective_mass(&self, i: usize, j: usize) -> f64 {
-        self.mass[i] * self.mass[j] / (self.mass[i] + self.mass[j])
+    pub fn effective_mass(&self, i: usize, j: usize) -> linear::EffectiveMass {
+        linear::EffectiveMass::between(self.mass[i], self.mass[j])
     }
 }
 

@@ -166,9 +166,15 @@ fn build_file(path: &Path, lang: Lang, link: Link) -> PathBuf {
     exe
 }
 
-/// Runs an example, which must succeed, and returns what it printed.
+/// Runs an example, which must succeed, and returns what it printed. The loader looks for the shared library
+/// where the example was linked against it: `cargo test` puts its own target directory first on
+/// `LD_LIBRARY_PATH`, where a `cargo build` of another revision may have left an older `librockdem.so`.
 fn run(exe: &Path, args: &[&str]) -> String {
-    succeed(Command::new(exe).args(args))
+    succeed(
+        Command::new(exe)
+            .args(args)
+            .env("LD_LIBRARY_PATH", lib_dir()),
+    )
 }
 
 fn valgrind_available() -> bool {
@@ -193,7 +199,8 @@ fn run_under_valgrind(exe: &Path, args: &[&str]) {
             .args(["--error-exitcode=99", "--leak-check=full"])
             .arg("--errors-for-leak-kinds=definite,indirect")
             .arg(exe)
-            .args(args),
+            .args(args)
+            .env("LD_LIBRARY_PATH", lib_dir()),
     );
 }
 
