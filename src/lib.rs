@@ -15,8 +15,10 @@
 /// force (the first touch's share of a step and the turn of the contact plane follow from the motion). 6: the
 /// calibration reads a shear test's joint stiffness and residuals from the joint's own stresses. 7: where
 /// growth alone does not hold the neighbours of removed floaters, genesis installs the stress again before
-/// they grow, so a packing whose removals used to cascade changes.
-pub const RESULTS_REVISION: u32 = 7;
+/// they grow, so a packing whose removals used to cascade changes. 8: a bonded pair's linear contact runs in its
+/// bond's slot, which changes the rounding of every bonded test (within 0.4% on the 3D UCS of table2, but a
+/// small specimen's failure is chaotic enough for a rounding to move it as far as a seed does).
+pub const RESULTS_REVISION: u32 = 8;
 
 pub mod ball;
 pub mod checkpoint;
