@@ -22,8 +22,9 @@ pub trait Checkpoint: Persist {
 /// The first eight bytes of each kind of checkpoint, to name a file of the wrong kind.
 const KINDS: [(&[u8; 8], &str); 2] = [(b"RDMWORLD", "world"), (b"RDMSPECI", "specimen")];
 /// Raised whenever the layout of any persisted type changes, or what it holds (5: an empty contact list keeps
-/// no per-ball offsets; 6: a bond keeps its radius, not its section, and not its last normal); a file of
-/// another version is refused.
+/// no per-ball offsets; 6: a bond keeps its radius, not its section, and not its last normal; 7: a bond's slot
+/// holds its pair's linear contact and a status, intact, broken or idle); a file of another version is
+/// refused.
 pub const FORMAT_VERSION: u32 = 7;
 /// Magic, version, dimension, payload length, checksum.
 const HEADER_LEN: usize = 8 + 4 + 4 + 8 + 8;

@@ -31,9 +31,11 @@ pub struct Memory {
     /// Records: balls. Their state, the step's copy of it, the stiffness sums, the neighbour-list reference
     /// positions and density scaling's factors.
     pub balls: Store,
-    /// Records: listed ball-ball pairs of the linear model, touching or within the skin.
+    /// Records: listed ball-ball pairs of the linear model, touching or within the skin, but for bonded pairs,
+    /// whose contact the bond's slot holds.
     pub linear: Store,
-    /// Records: parallel bonds, intact or broken (a broken one keeps its slot). Also holds the log of breaks.
+    /// Records: parallel bonds, intact or broken (a broken one keeps its slot), each with its pair's linear
+    /// contact. Also holds the log of breaks.
     pub bonds: Store,
     /// Records: listed smooth-joint contacts.
     pub joint_contacts: Store,

@@ -9,9 +9,10 @@
 //! by the target, not by the lightest, most-connected ball. Each ball's factor follows its stiffness, so it is
 //! worked out whenever the stiffness sums are.
 //!
-//! `K` sums the stiffness of every pair in the neighbour list, touching or only within the Verlet skin: a
-//! contact that closes during the next step is then already paid for, which the explicit scheme needs since
-//! the step is fixed before the contact exists. The estimate is conservative by the share of open pairs.
+//! `K` sums the stiffness of every pair in the neighbour list, touching or only within the Verlet skin, and of
+//! every bonded pair whose bond's slot runs its contact, even when stretched past the skin: a contact that
+//! closes during the next step is then already paid for, which the explicit scheme needs since the step is
+//! fixed before the contact exists. The estimate is conservative by the share of open pairs.
 
 use crate::ball::Fixity;
 

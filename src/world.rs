@@ -640,6 +640,20 @@ impl<S: Space> World<S> {
                     format!("balls {a} and {b} are already bonded"),
                 ));
             }
+            // As in `install_bonds`: a pair across a joint is the joint's, and a bond's slot would take its
+            // contact.
+            let joint = &self.joints.contacts.pairs;
+            if joint.binary_search(&pair).is_ok()
+                || self.joints.assign(i as usize, j as usize, x).is_some()
+            {
+                return Err(Error::invalid(
+                    "bond.balls",
+                    format!(
+                        "balls {a} and {b} lie across a joint: a bonded smooth joint glues them, a parallel \
+                         bond may not"
+                    ),
+                ));
+            }
             new.push(pair);
         }
         for p in new {
@@ -1315,10 +1329,6 @@ impl<S: Space> World<S> {
             .first()
             .map(|&(k, TooDeep { overlap })| (linear.pairs[k].0, linear.pairs[k].1, overlap))
             .or_else(|| {
-                wall_pass(&view, &self.walls, wall_contacts, dt)
-                    .map(|(k, overlap)| (wall_contacts.ball[k], u32::MAX, overlap))
-            })
-            .or_else(|| {
                 let events = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
                 let bonded = &self.bonds.contacts.pairs;
                 let mut deep = None;
@@ -1331,6 +1341,10 @@ impl<S: Space> World<S> {
                     }
                 }
                 deep
+            })
+            .or_else(|| {
+                wall_pass(&view, &self.walls, wall_contacts, dt)
+                    .map(|(k, overlap)| (wall_contacts.ball[k], u32::MAX, overlap))
             });
         if let Some((i, j, overlap)) = fault {
             let what = if j == u32::MAX {
@@ -1588,8 +1602,9 @@ impl<S: Space> World<S> {
     }
 }
 
-/// Per ball, the stiffness of the contacts whose stiffness is fixed between list builds (linear, intact bonds,
-/// walls: every listed pair counts, touching or not, see `timestep.rs`), and the critical timestep it sets.
+/// Per ball, the stiffness of the contacts whose stiffness is fixed between list builds (linear, bonded pairs'
+/// contacts and intact bonds, walls: every listed pair counts, touching or not, see `timestep.rs`), and the
+/// critical timestep it sets.
 #[derive(Clone, Debug)]
 struct FixedStiffness {
     sums: Vec<BallStiffness>,

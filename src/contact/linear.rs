@@ -223,13 +223,40 @@ impl LinearLaw {
         if sliding {
             shear = shear * (limit / shear.norm());
         }
+        (shear, self.force(n, vn, vs, elastic_normal, shear, sliding))
+    }
+
+    /// The force on side 2 of a touching contact whose shear force after its last step is `shear`, in the
+    /// motion `k` of that step: what the step applied, to rounding. The step scaled a sliding contact's shear
+    /// force to the friction limit, so its length is the limit to rounding.
+    pub fn applied<S: Space>(&self, shear: S::V, k: &Kinematics<S>) -> S::V {
+        let n = k.normal;
+        let vn = k.relative_velocity.dot(n);
+        let vs = k.relative_velocity - n * vn;
+        let elastic_normal = self.kn * -k.gap;
+        let limit = self.friction * elastic_normal;
+        let sliding = shear.norm2() >= limit * limit * (1.0 - 1e-12);
+        self.force(n, vn, vs, elastic_normal, shear, sliding)
+    }
+
+    #[inline(always)]
+    fn force<V: Vector>(
+        &self,
+        n: V,
+        vn: f64,
+        vs: V,
+        elastic_normal: f64,
+        shear: V,
+        sliding: bool,
+    ) -> V {
         // The full normal dashpot (PFC's mode 0): while the balls separate the total normal force may pull, which
         // is what makes the contact the damped linear oscillator whose restitution has a closed form.
-        let mut force = n * (elastic_normal - self.cn * vn) + shear;
-        if !sliding {
-            force -= vs * self.cs;
+        let force = n * (elastic_normal - self.cn * vn) + shear;
+        if sliding {
+            force
+        } else {
+            force - vs * self.cs
         }
-        (shear, force)
     }
 
     /// Translational stiffness this contact adds to each of its balls, for the critical timestep.
@@ -278,19 +305,25 @@ impl LinearPairs {
         if m.gap >= 0.0 {
             return (LinearState::default(), S::V::zero(), None);
         }
-        let kin = Kinematics::<S> {
-            normal: m.normal,
-            gap: m.gap,
-            relative_velocity: m.relative_velocity,
-            mean_spin: m.mean_spin,
-        };
-        let (shear_force, force) = self.law((i, j), balls).update(shear, &kin, dt);
+        let (shear_force, force) = self.law((i, j), balls).update(shear, &m.kinematics(), dt);
         let r = balls.radius[i].min(balls.radius[j]);
         (
             LinearState { shear_force },
             force,
             (-m.gap > r).then_some(TooDeep { overlap: -m.gap }),
         )
+    }
+
+    /// The force on ball 2 of the contact of balls `pair` in motion `m`, while they touch, from the shear force
+    /// `shear` its last step left (see [`LinearLaw::applied`]).
+    pub fn applied<S: Space>(
+        &self,
+        pair: (usize, usize),
+        balls: &BallView<S>,
+        m: &PairMotion<S>,
+        shear: S::V,
+    ) -> Option<S::V> {
+        (m.gap < 0.0).then(|| self.law(pair, balls).applied(shear, &m.kinematics()))
     }
 
     /// The stiffness of the contact of balls `pair`.

@@ -1,6 +1,8 @@
 //! The contact store and the contract every contact model keeps. Contacts of one model live together in flat
 //! arrays (one list per model: linear ball-ball, linear ball-wall, parallel bonds, smooth joints), so a scene
-//! without bonds or joints stores and loops over none. State and output are kept apart and both are
+//! without bonds or joints stores and loops over none. A bonded pair's linear contact lives in its bond's
+//! slot, not in the linear list, so that one pass works out the pair's motion for both (a broken bond's
+//! slot keeps it until the next list build hands it to the linear list). State and output are kept apart and both are
 //! double-buffered: a force pass reads `cur` and writes `nxt`, and only a step that succeeds swaps them, which
 //! is what keeps the state before a failed step readable.
 //!
@@ -708,6 +710,19 @@ pub struct PairMotion<S: Space> {
     pub relative_velocity: S::V,
     pub relative_spin: S::A,
     pub mean_spin: S::A,
+}
+
+impl<S: Space> PairMotion<S> {
+    /// What the linear law reads of the motion.
+    #[inline(always)]
+    pub fn kinematics(&self) -> linear::Kinematics<S> {
+        linear::Kinematics {
+            normal: self.normal,
+            gap: self.gap,
+            relative_velocity: self.relative_velocity,
+            mean_spin: self.mean_spin,
+        }
+    }
 }
 
 /// The ball arrays a force pass reads.

@@ -495,7 +495,7 @@ impl BondPairs<'_> {
     }
 
     /// The forces on ball 2 of slot `k`'s linear contact (while its balls touch) and bond (while intact) in the
-    /// committed state `state`: the contact's is its law's over a step of no length.
+    /// committed state `state`, worked out again from it (the slot's output holds only their sum).
     pub fn forces<S: Space>(
         &self,
         k: usize,
@@ -507,11 +507,9 @@ impl BondPairs<'_> {
             return (None, None);
         }
         let m = balls.pair(i, j);
-        let contact = (m.gap < 0.0).then(|| {
-            self.contact
-                .contact((i, j), balls, &m, state.contact.shear_force, 0.0)
-                .1
-        });
+        let contact = self
+            .contact
+            .applied((i, j), balls, &m, state.contact.shear_force);
         let b = &state.bond;
         let bond = (self.status[k] == BondStatus::Intact)
             .then(|| m.normal * b.normal_force + b.shear_force);

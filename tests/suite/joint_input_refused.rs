@@ -1,7 +1,10 @@
 //! Bad joint input is refused naming the field, and the world is left as it was.
 
 use rockdem::space::unit;
-use rockdem::{BallSpec, Joint, JointParams, JointRule, Settings, Vec2, Vec3, World, D2, D3};
+use rockdem::{
+    BallSpec, BondParams, Joint, JointParams, JointRule, Settings, Strength, Vec2, Vec3, World, D2,
+    D3,
+};
 
 fn params() -> JointParams {
     JointParams::new(4e9, 31e3, 1e9, 0.5)
@@ -87,14 +90,17 @@ fn zero_normal_and_bad_parameters_are_refused() {
 }
 
 /// A joint above all balls, or a patch far to the side, has balls on one side only: refused, and the balls'
-/// contacts stay as they were.
+/// contacts stay as they were. Once a joint cuts the column, a parallel bond across it is refused too (the
+/// pair is the joint's), and one beside it takes its pair's contact without changing what touches.
 #[test]
 fn joint_that_misses_the_specimen_is_refused_and_changes_nothing() {
     let mut w = World::<D2>::new(Settings::default()).unwrap();
-    for k in 0..4 {
-        w.add_ball(BallSpec::new(Vec2([0.0, 1.9e-3 * k as f64]), 1e-3, 2650.0))
-            .unwrap();
-    }
+    let ids: Vec<u64> = (0..4)
+        .map(|k| {
+            w.add_ball(BallSpec::new(Vec2([0.0, 1.9e-3 * k as f64]), 1e-3, 2650.0))
+                .unwrap()
+        })
+        .collect();
     w.cycle(1).unwrap();
     let contacts = w.contact_count();
     assert_eq!(contacts, 3);
@@ -116,4 +122,22 @@ fn joint_that_misses_the_specimen_is_refused_and_changes_nothing() {
         field_of(w.set_joint_rule(JointRule::Regular).unwrap_err()),
         "joint.rule"
     );
+    let bond = BondParams {
+        modulus: 1e9,
+        stiffness_ratio: 2.0,
+        radius_multiplier: 1.0,
+        tensile: Strength::exact(1e6),
+        cohesion: Strength::exact(1e6),
+        friction_angle: 0.0,
+    };
+    w.set_bond_params(bond, 1).unwrap();
+    assert_eq!(
+        field_of(w.add_bond(ids[1], ids[2]).unwrap_err()),
+        "bond.balls"
+    );
+    assert_eq!(w.bond_count(), 0);
+    w.add_bond(ids[0], ids[1]).unwrap();
+    assert_eq!(w.bond_count(), 1);
+    assert_eq!(w.joint_contact_count(), 1);
+    assert_eq!(w.contact_count(), contacts - 1);
 }
