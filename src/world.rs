@@ -785,7 +785,9 @@ impl<S: Space> World<S> {
     }
 
     /// Ball-ball linear contacts that are touching (those of the linear list that carry a force, and those of
-    /// bonded pairs whose balls overlap), in pair order.
+    /// bonded pairs whose balls overlap), in pair order. A bonded pair's contact force is worked out again from
+    /// the committed state, so after a ball is moved by hand between steps it is the force of the new position,
+    /// where a listed contact's is still the last step's.
     pub fn contacts(&self) -> impl Iterator<Item = ContactReport<S>> + '_ {
         let l = &self.linear;
         let listed = (0..l.len())
