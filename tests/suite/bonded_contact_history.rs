@@ -7,10 +7,12 @@
 //!   and `2 r` in 2D, `r` the smaller radius, `L = R1 + R2`; `k_s = k_n / kappa`), and its normal force
 //!   `k_n delta` all along;
 //! - the bond's: `kbar_s Abar s`, until `kbar_s s` reaches the cohesion and it breaks in shear.
+//!
+//! And a joint cut between the balls after the break, before the hand-over, takes the pair from the slot.
 
 use rockdem::{
-    BallSpec, BondParams, BreakMode, Fixity, LinearParams, Settings, Space, Strength, Vector,
-    World, D2, D3,
+    BallSpec, BondParams, BreakMode, Fixity, Joint, JointParams, JointRule, LinearParams, Settings,
+    Space, Strength, Vector, World, D2, D3,
 };
 
 const R1: f64 = 0.01;
@@ -175,6 +177,42 @@ fn history_kept<S: Space>() {
         (normal.to_bits(), (shear.norm()).to_bits())
     };
     assert_eq!(bits(&w), bits(&resumed), "the checkpoint resumed otherwise");
+}
+
+/// A joint cut through the pair after its bond broke, before a list build handed the contact over, takes the
+/// pair from the broken bond's slot: one smooth-joint contact, unglued, and no linear contact beside it.
+fn joint_takes_a_broken_pair<S: Space>() {
+    let (mut w, _) = world::<S>();
+    let ks_bar = E_BAR / (R1 + R2) / KAPPA_BAR;
+    w.cycle((COHESION / ks_bar / slip(1)).ceil() as u64 + 10)
+        .unwrap();
+    assert_eq!((w.bond_count(), w.contacts().count()), (0, 1));
+    let (n, _, _) = frame::<S>();
+    let params = JointParams::new(1e10, 0.0, 2e9, 0.5);
+    w.set_joint_rule(JointRule::Jsc).unwrap();
+    w.add_joint(Joint::new(n * (R1 - 0.5 * OVERLAP), n, None, params).unwrap())
+        .unwrap();
+    w.cycle(10).unwrap();
+    let joints: Vec<_> = w.joint_contacts().collect();
+    assert_eq!(joints.len(), 1, "{}D: the joint took the pair", S::DIM);
+    assert!(!joints[0].bonded, "a broken bond glues nothing");
+    assert_eq!(
+        w.contacts().count(),
+        0,
+        "{}D: no linear contact beside it",
+        S::DIM
+    );
+    assert_eq!(w.memory().linear.records, 0);
+}
+
+#[test]
+fn a_joint_takes_a_broken_bonds_pair_2d() {
+    joint_takes_a_broken_pair::<D2>();
+}
+
+#[test]
+fn a_joint_takes_a_broken_bonds_pair_3d() {
+    joint_takes_a_broken_pair::<D3>();
 }
 
 #[test]
