@@ -19,7 +19,7 @@ use crate::contact::parallel_bond::{
 use crate::contact::smooth_joint::{entry_closures, JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
     add_stiffness, add_wall_stiffness, ball_removed, critical_dt, gather, pair_pass, BallStiffness,
-    BallSums, BallView, PairContacts, PairModel, SecondOut, WallContacts, GRAIN,
+    BallSums, BallView, PairContacts, PairModel, SecondOut, Walk, WallContacts, GRAIN,
 };
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::grid::{morton_order, near_pairs};
@@ -1326,29 +1326,23 @@ impl<S: Space> World<S> {
             status: bond_status,
             contact: &linear_model,
         };
-        let mut failures = vec![];
-        let fault = pair_pass(&view, linear, &linear_model, dt, &mut sums)
+        let linear_deep = pair_pass(&view, linear, &linear_model, dt, &mut sums)
             .first()
-            .map(|&(k, TooDeep { overlap })| (linear.pairs[k].0, linear.pairs[k].1, overlap))
-            .or_else(|| {
-                let events = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
-                let bonded = &self.bonds.contacts.pairs;
-                let mut deep = None;
-                for (k, event) in events {
-                    match event {
-                        BondEvent::Broke(f) => failures.push((k, f)),
-                        BondEvent::TooDeep(TooDeep { overlap }) => {
-                            deep = deep.or(Some((bonded[k].0, bonded[k].1, overlap)))
-                        }
-                    }
+            .map(|&(k, TooDeep { overlap })| (linear.pairs[k], overlap));
+        let bond_events = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
+        let (mut failures, mut bond_deep) = (vec![], None);
+        for (k, event) in bond_events {
+            match event {
+                BondEvent::Broke(f) => failures.push((k, f)),
+                BondEvent::TooDeep(TooDeep { overlap }) => {
+                    bond_deep = bond_deep.or(Some((self.bonds.contacts.pairs[k], overlap)))
                 }
-                deep
-            })
-            .or_else(|| {
-                wall_pass(&view, &self.walls, wall_contacts, dt)
-                    .map(|(k, overlap)| (wall_contacts.ball[k], u32::MAX, overlap))
-            });
-        if let Some((i, j, overlap)) = fault {
+            }
+        }
+        let wall_deep = wall_pass(&view, &self.walls, wall_contacts, dt)
+            .map(|(k, overlap)| ((wall_contacts.ball[k], u32::MAX), overlap));
+        // A step that went too deep anywhere is refused; a ball-ball contact is named before a wall.
+        if let Some(((i, j), overlap)) = linear_deep.or(bond_deep).or(wall_deep) {
             let what = if j == u32::MAX {
                 format!(
                     "ball {} overlaps a wall by {overlap:e} m, more than its radius",
@@ -1577,23 +1571,17 @@ impl<S: Space> World<S> {
         }
         let x = &self.scratch.position;
         let (old_linear, old_joint) = (&self.linear.pairs, &self.joints.contacts.pairs);
-        let (mut a, mut b, mut h) = (0, 0, 0);
+        let mut listed = Walk::over(old_linear.len());
+        let mut handed_over = Walk::over(handed.len());
+        let mut jointed = Walk::over(old_joint.len());
         let (mut linear, mut joint) = (vec![], vec![]);
         for p in pairs {
-            while a < old_linear.len() && old_linear[a] < p {
-                a += 1;
-            }
-            while b < old_joint.len() && old_joint[b] < p {
-                b += 1;
-            }
-            while h < handed.len() && handed[h].0 < p {
-                h += 1;
-            }
-            let listed = a < old_linear.len() && old_linear[a] == p;
-            if listed || h < handed.len() && handed[h].0 == p {
+            if listed.find(p, |k| old_linear[k]).is_some()
+                || handed_over.find(p, |k| handed[k].0).is_some()
+            {
                 linear.push(p);
-            } else if b < old_joint.len() && old_joint[b] == p {
-                joint.push((p, self.joints.contacts.state.cur[b]));
+            } else if let Some(k) = jointed.find(p, |k| old_joint[k]) {
+                joint.push((p, self.joints.contacts.state.cur[k]));
             } else if let Some(s) = self.joints.assign(p.0 as usize, p.1 as usize, x) {
                 joint.push((p, SmoothJointState::new(s.joint, s.normal, false)));
             } else {

@@ -2,8 +2,8 @@
 //! arrays (one list per model: linear ball-ball, linear ball-wall, parallel bonds, smooth joints), so a scene
 //! without bonds or joints stores and loops over none. A bonded pair's linear contact lives in its bond's
 //! slot, not in the linear list, so that one pass works out the pair's motion for both (a broken bond's
-//! slot keeps it until the next list build hands it to the linear list). State and output are kept apart and both are
-//! double-buffered: a force pass reads `cur` and writes `nxt`, and only a step that succeeds swaps them, which
+//! slot keeps it until the next list build hands it to the linear list). State and output are kept apart
+//! and both are double-buffered: a force pass reads `cur` and writes `nxt`, and only a step that succeeds swaps them, which
 //! is what keeps the state before a failed step readable.
 //!
 //! A ball-ball model implements [`PairModel`]: from the pair's motion and its old state it returns the new
@@ -429,6 +429,28 @@ impl<St, S: Space> PairContacts<St, S> {
     }
 }
 
+/// Finds keys, asked in ascending order, in a list of `len` entries sorted by the same key, in one walk over
+/// it: how a rebuilt list finds the old one's history, and a listed pair its model.
+pub(crate) struct Walk {
+    len: usize,
+    at: usize,
+}
+
+impl Walk {
+    pub(crate) fn over(len: usize) -> Self {
+        Walk { len, at: 0 }
+    }
+
+    /// The entry whose key (`key_at` of its index) is `key`, if the list has one.
+    #[inline(always)]
+    pub(crate) fn find<K: Ord>(&mut self, key: K, key_at: impl Fn(usize) -> K) -> Option<usize> {
+        while self.at < self.len && key_at(self.at) < key {
+            self.at += 1;
+        }
+        (self.at < self.len && key_at(self.at) == key).then_some(self.at)
+    }
+}
+
 impl<St: ContactState, S: Space> PairContacts<St, S> {
     /// A new list over `pairs` (sorted), keeping the state of every pair the old list also had.
     pub fn rebuilt(
@@ -439,14 +461,11 @@ impl<St: ContactState, S: Space> PairContacts<St, S> {
     ) -> Self {
         let mut state = Vec::with_capacity(pairs.len());
         let mut out = Vec::with_capacity(pairs.len());
-        let mut old = 0;
+        let mut old = Walk::over(self.pairs.len());
         for &p in &pairs {
-            while old < self.pairs.len() && self.pairs[old] < p {
-                old += 1;
-            }
-            if old < self.pairs.len() && self.pairs[old] == p {
-                state.push(self.state.cur[old]);
-                out.push(self.out.cur[old]);
+            if let Some(k) = old.find(p, |k| self.pairs[k]) {
+                state.push(self.state.cur[k]);
+                out.push(self.out.cur[k]);
             } else {
                 state.push(fresh(p.0, p.1));
                 out.push(SecondOut::default());
@@ -527,14 +546,11 @@ impl<S: Space> WallContacts<S> {
     pub fn rebuilt(&self, balls: usize, pairs: Vec<(u32, u32)>) -> Self {
         let mut state = Vec::with_capacity(pairs.len());
         let mut out = Vec::with_capacity(pairs.len());
-        let mut old = 0;
+        let mut old = Walk::over(self.ball.len());
         for &p in &pairs {
-            while old < self.ball.len() && (self.ball[old], self.wall[old]) < p {
-                old += 1;
-            }
-            if old < self.ball.len() && (self.ball[old], self.wall[old]) == p {
-                state.push(self.state.cur[old]);
-                out.push(self.out.cur[old]);
+            if let Some(k) = old.find(p, |k| (self.ball[k], self.wall[k])) {
+                state.push(self.state.cur[k]);
+                out.push(self.out.cur[k]);
             } else {
                 state.push(linear::WallState::default());
                 out.push(ContactOut::default());

@@ -9,7 +9,7 @@
 use super::linear::{LinearPairs, LinearState, TooDeep};
 use super::{
     BallView, Centres, ContactOut, ContactState, PairContacts, PairModel, PairMotion, SecondOut,
-    Stiffness,
+    Stiffness, Walk,
 };
 use crate::error::{non_negative, positive, Error, Result};
 use crate::memory::held;
@@ -364,15 +364,13 @@ impl<S: Space> Bonds<S> {
         linear: &PairContacts<LinearState<S>, S>,
     ) -> Vec<(u32, u32)> {
         let c = &mut self.contacts;
-        let (mut k, mut rest) = (0, vec![]);
+        let (mut bonded, mut rest) = (Walk::over(c.len()), vec![]);
         for (l, &p) in linear.pairs.iter().enumerate() {
-            while k < c.len() && c.pairs[k] < p {
-                k += 1;
-            }
-            if k < c.len() && c.pairs[k] == p && self.status[k] != BondStatus::Idle {
-                c.state.cur[k].contact = linear.state.cur[l];
-            } else {
-                rest.push(p);
+            match bonded.find(p, |k| c.pairs[k]) {
+                Some(k) if self.status[k] != BondStatus::Idle => {
+                    c.state.cur[k].contact = linear.state.cur[l]
+                }
+                _ => rest.push(p),
             }
         }
         c.state.sync();
@@ -404,14 +402,13 @@ impl<S: Space> Bonds<S> {
         let broken: Vec<usize> = (0..c.len())
             .filter(|&k| self.status[k] == BondStatus::Broken)
             .collect();
-        let mut b = 0;
+        let mut bonded = Walk::over(c.len());
         let kept = pairs
             .into_iter()
             .filter(|&p| {
-                while b < c.len() && c.pairs[b] < p {
-                    b += 1;
-                }
-                !(b < c.len() && c.pairs[b] == p && self.is_intact(b))
+                !bonded
+                    .find(p, |k| c.pairs[k])
+                    .is_some_and(|k| self.is_intact(k))
             })
             .collect();
         if broken.is_empty() {
