@@ -95,6 +95,13 @@ pub struct LinearFactors {
 }
 
 impl LinearFactors {
+    /// Whether the law carries no shear force: without friction and a shear dashpot the shear spring is
+    /// scaled to nothing each step.
+    #[inline(always)]
+    pub fn frictionless(&self) -> bool {
+        self.params.friction == 0.0 && self.params.shear_damping == 0.0
+    }
+
     /// See [`LinearParams::law`].
     #[inline(always)]
     pub fn law<S: Space>(&self, r: f64, length: f64, mass: EffectiveMass) -> LinearLaw {
@@ -326,6 +333,32 @@ impl LinearPairs {
         (m.gap < 0.0).then(|| self.law(pair, balls).applied(shear, &m.kinematics()))
     }
 
+    /// A touching contact's update under a frictionless law without shear dashpot: the normal spring and
+    /// dashpot alone, on the line of centres `c`. The full law would work out a shear force and then scale
+    /// it to a limit of zero, at the cost of a root and a division; this gives its bits, but for the normal
+    /// dashpot's approach speed, which leaves out the spins' part (rounding across the line of centres).
+    /// Genesis packs with such contacts.
+    #[inline(always)]
+    fn normal_only<S: Space>(
+        &self,
+        (i, j): (usize, usize),
+        balls: &BallView<S>,
+        c: Centres<S>,
+    ) -> (LinearState<S>, ContactOut<S>, Option<TooDeep>) {
+        let (ri, rj) = (balls.radius[i], balls.radius[j]);
+        let gap = c.dist - ri - rj;
+        let vn = (balls.velocity[j] - balls.velocity[i]).dot(c.normal);
+        let law = self.law((i, j), balls);
+        let force = c.normal * (law.kn * -gap - law.cn * vn);
+        let arms = (ri + 0.5 * gap, rj + 0.5 * gap);
+        let deep = (-gap > ri.min(rj)).then_some(TooDeep { overlap: -gap });
+        (
+            LinearState::default(),
+            ContactOut::on_centre_line(force, c.normal, arms),
+            deep,
+        )
+    }
+
     /// The stiffness of the contact of balls `pair`.
     pub fn pair_stiffness<S: Space>(&self, pair: (usize, usize), balls: &BallView<S>) -> Stiffness {
         let law = self.law(pair, balls);
@@ -364,6 +397,9 @@ impl<S: Space> PairModel<S> for LinearPairs {
             // The same pairs as `dist >= reach`, but for one at exactly `reach`, whose law gives no force.
             return (LinearState::default(), ContactOut::default(), None);
         }
+        if self.factors.frictionless() {
+            return self.normal_only((i, j), balls, Centres::along(d, dist2));
+        }
         let m = balls.motion(i, j, Centres::along(d, dist2));
         let (state, force, deep) = self.contact((i, j), balls, &m, old.shear_force, dt);
         (
@@ -393,6 +429,7 @@ crate::checkpoint::persist!([S: Space] WallState<S> { shear_force, gap });
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::contact::BallView;
     use crate::space::{Vec3, D3};
 
     const DT: f64 = 1e-3;
@@ -449,5 +486,62 @@ mod tests {
             ..touching(0.0)
         };
         assert_eq!(law().update(kept, &apart, DT), (Vec3::zero(), Vec3::zero()));
+    }
+
+    /// Without friction the full law scales its shear force to nothing: the pass's normal-only update gives
+    /// its force and moments to the bit without a normal dashpot and to rounding with one, `k_n delta - c_n v_n`
+    /// on the line of centres, and keeps no shear force, whatever the balls' spins and sliding; 3D.
+    #[test]
+    fn a_frictionless_contact_pushes_along_the_line_of_centres_alone() {
+        let position = [Vec3([0.0, 0.0, 0.0]), Vec3([0.0013, 0.0011, 0.0012])];
+        let velocity = [Vec3([0.02, -0.01, 0.03]), Vec3([-0.04, 0.05, 0.01])];
+        let spin = [Vec3([3.0, -1.0, 2.0]), Vec3([-2.0, 4.0, 1.0])];
+        let (radius, mass) = ([0.0011, 0.0010], [1.2e-5, 0.9e-5]);
+        let balls = BallView::<D3> {
+            position: &position,
+            velocity: &velocity,
+            spin: &spin,
+            radius: &radius,
+            mass: &mass,
+        };
+        let d = position[1] - position[0];
+        let dist = d.norm();
+        let (n, overlap) = (d * (1.0 / dist), 0.0021 - dist);
+        let vn = (velocity[1] - velocity[0]).dot(n);
+        for normal_damping in [0.0, 0.3] {
+            let params = LinearParams {
+                normal_damping,
+                ..LinearParams::new(1e8, 2.0, 0.0)
+            };
+            let pairs = LinearPairs::new(&params);
+            let kept = LinearState {
+                shear_force: Vec3([0.5, -0.2, 0.1]),
+            };
+            let (state, out, deep) = pairs.update(0, (0, 1), &balls, (), &kept, DT);
+            let law = params.law::<D3>(0.0010, 0.0021, balls.effective_mass(0, 1));
+            let expected = n * (law.kn * overlap - law.cn * vn);
+            assert!(
+                (out.force - expected).norm() < 1e-12 * expected.norm(),
+                "damping {normal_damping}: {:?} against {expected:?}",
+                out.force
+            );
+            let m = balls.pair(0, 1);
+            let (_, force, _) = pairs.contact((0, 1), &balls, &m, kept.shear_force, DT);
+            let full = ContactOut::<D3>::on_centre_line(force, m.normal, m.arms);
+            if normal_damping == 0.0 {
+                assert_eq!(out, full);
+            } else {
+                assert!(
+                    (out.force - full.force).norm() < 1e-12 * expected.norm(),
+                    "{full:?}"
+                );
+            }
+            assert!(
+                out.moment1.norm() < 1e-12 * expected.norm() * radius[0],
+                "{out:?}"
+            );
+            assert_eq!(state, LinearState::default());
+            assert!(deep.is_none());
+        }
     }
 }
