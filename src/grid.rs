@@ -92,8 +92,8 @@ fn padded<S: Space>(x: S::V) -> [f64; 3] {
     std::array::from_fn(|k| if k < S::DIM { x.get(k) } else { 0.0 })
 }
 
-/// All pairs `(i, j)`, `i < j`, with `|x_j - x_i| - r_i - r_j < skin`, sorted by `i` then `j`. The order does not
-/// depend on the thread count.
+/// All pairs `(i, j)`, `i < j`, with `|x_j - x_i| < r_i + r_j + skin` (their gap below the skin), sorted by `i`
+/// then `j`. The order does not depend on the thread count.
 pub fn near_pairs<S: Space>(
     position: &[S::V],
     radius: &[f64],
@@ -106,38 +106,50 @@ pub fn near_pairs<S: Space>(
     let max_r = radius.iter().copied().fold(0.0, f64::max);
     let grid = Grid::build(&points, 2.0 * max_r + skin)?;
     let reach: [usize; 3] = std::array::from_fn(|k| usize::from(k < S::DIM));
-    let pairs = (0..position.len())
-        .into_par_iter()
-        .with_min_len(256)
-        .flat_map_iter(|i| {
-            let c = grid.coords(&points[i]);
-            let mut found: Vec<(u32, u32)> = Vec::new();
-            let lo: [usize; 3] = std::array::from_fn(|k| c[k].saturating_sub(reach[k]));
-            let hi: [usize; 3] = std::array::from_fn(|k| (c[k] + reach[k]).min(grid.dims[k] - 1));
-            for cz in lo[2]..=hi[2] {
-                for cy in lo[1]..=hi[1] {
-                    for cx in lo[0]..=hi[0] {
-                        let cell = grid.linear([cx, cy, cz]);
-                        for &j in
-                            &grid.order[grid.start[cell] as usize..grid.start[cell + 1] as usize]
+    Ok(pairs_by_ball(position.len(), |i, found| {
+        let first = found.len();
+        let c = grid.coords(&points[i]);
+        let lo: [usize; 3] = std::array::from_fn(|k| c[k].saturating_sub(reach[k]));
+        let hi: [usize; 3] = std::array::from_fn(|k| (c[k] + reach[k]).min(grid.dims[k] - 1));
+        for cz in lo[2]..=hi[2] {
+            for cy in lo[1]..=hi[1] {
+                for cx in lo[0]..=hi[0] {
+                    let cell = grid.linear([cx, cy, cz]);
+                    let run = &grid.order[grid.start[cell] as usize..grid.start[cell + 1] as usize];
+                    // A cell lists its balls by index, so the ones after `i` are its tail: no guess for each
+                    // ball whether it comes after, half of which would go wrong.
+                    let after = &run[run.partition_point(|&j| j as usize <= i)..];
+                    for &j in after {
+                        let within = radius[i] + radius[j as usize] + skin;
+                        // Squared, so no root: the same pairs as `dist - r_i - r_j < skin`, to rounding.
+                        if (position[j as usize] - position[i]).norm2() < within * within
+                            && within > 0.0
                         {
-                            let j = j as usize;
-                            if j <= i {
-                                continue;
-                            }
-                            let gap = (position[j] - position[i]).norm() - radius[i] - radius[j];
-                            if gap < skin {
-                                found.push((i as u32, j as u32));
-                            }
+                            found.push((i as u32, j));
                         }
                     }
                 }
             }
-            found.sort_unstable();
-            found
+        }
+        found[first..].sort_unstable();
+    }))
+}
+
+/// The pairs `found(i, list)` appends for each ball `i` of `0..balls`, in ball order, worked out in parallel:
+/// one list per run of balls rather than one per ball, so a rebuild allocates a few dozen times.
+pub fn pairs_by_ball<F>(balls: usize, found: F) -> Vec<(u32, u32)>
+where
+    F: Fn(usize, &mut Vec<(u32, u32)>) + Sync,
+{
+    let runs: Vec<Vec<(u32, u32)>> = (0..balls)
+        .into_par_iter()
+        .with_min_len(256)
+        .fold(Vec::new, |mut list, i| {
+            found(i, &mut list);
+            list
         })
         .collect();
-    Ok(pairs)
+    runs.concat()
 }
 
 /// Bits per axis of the Morton key: 3 x 21 fit in 64.
@@ -202,7 +214,7 @@ mod tests {
         let mut brute = vec![];
         for i in 0..n {
             for j in i + 1..n {
-                if (x[j] - x[i]).norm() - r[i] - r[j] < skin {
+                if (x[j] - x[i]).norm2() < (r[i] + r[j] + skin).powi(2) {
                     brute.push((i as u32, j as u32));
                 }
             }

@@ -22,7 +22,7 @@ use crate::contact::{
     BallSums, BallView, PairContacts, PairModel, SecondOut, Walk, WallContacts, GRAIN,
 };
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
-use crate::grid::{morton_order, near_pairs};
+use crate::grid::{morton_order, near_pairs, pairs_by_ball};
 use crate::joint::{Joint, JointRule, Joints};
 use crate::memory::{held, Held, Memory, Store};
 use crate::rng::Rng;
@@ -1537,16 +1537,15 @@ impl<S: Space> World<S> {
         });
         // A step writes every output before anything reads it, so the joints need only their states.
         let joints = PairContacts::from_sorted(n, joint_pairs);
-        let mut wall_pairs = vec![];
-        for i in 0..n {
+        let wall_pairs = pairs_by_ball(n, |i, found| {
             for (k, w) in self.walls.iter().enumerate() {
                 if let Some(s) = w.distance_within(x[i], r[i] + self.skin) {
                     if s > -r[i] && s - r[i] < self.skin {
-                        wall_pairs.push((i as u32, k as u32));
+                        found.push((i as u32, k as u32));
                     }
                 }
             }
-        }
+        });
         let walls = self.wall_contacts.rebuilt(n, wall_pairs);
         Ok(Lists {
             linear,
