@@ -17,7 +17,8 @@ struct Grid {
     origin: [f64; 3],
     cell: f64,
     dims: [usize; 3],
-    /// Balls sorted by cell, and where each cell's run starts.
+    /// Balls sorted by cell, each cell's in ascending index (`near_pairs` relies on it), and where each
+    /// cell's run starts.
     start: Vec<u32>,
     order: Vec<u32>,
 }
@@ -78,6 +79,7 @@ impl Grid {
         for c in 1..grid.start.len() {
             grid.start[c] += grid.start[c - 1];
         }
+        // Filled in ball order, so each cell lists its balls by ascending index.
         let mut fill = grid.start.clone();
         grid.order = vec![0; points.len()];
         for (i, &c) in cells.iter().enumerate() {
@@ -116,12 +118,13 @@ pub fn near_pairs<S: Space>(
                 for cx in lo[0]..=hi[0] {
                     let cell = grid.linear([cx, cy, cz]);
                     let run = &grid.order[grid.start[cell] as usize..grid.start[cell + 1] as usize];
-                    // A cell lists its balls by index, so the ones after `i` are its tail: no guess for each
-                    // ball whether it comes after, half of which would go wrong.
+                    // A cell lists its balls by index, so the ones after `i` are its tail: no branch on
+                    // `j <= i` per ball, which would go the wrong way about half the time.
                     let after = &run[run.partition_point(|&j| j as usize <= i)..];
                     for &j in after {
                         let within = radius[i] + radius[j as usize] + skin;
-                        // Squared, so no root: the same pairs as `dist - r_i - r_j < skin`, to rounding.
+                        // Squared, so no root: the same pairs as `dist - r_i - r_j < skin`, to rounding (a
+                        // negative sum, from a caller's negative skin, would square to a false reach).
                         if (position[j as usize] - position[i]).norm2() < within * within
                             && within > 0.0
                         {
@@ -135,9 +138,9 @@ pub fn near_pairs<S: Space>(
     }))
 }
 
-/// The pairs `found(i, list)` appends for each ball `i` of `0..balls`, in ball order, worked out in parallel:
+/// The pairs `append_pairs(i, list)` appends for each ball `i` of `0..balls`, in ball order, worked out in parallel:
 /// one list per run of balls rather than one per ball, so a rebuild allocates a few dozen times.
-pub fn pairs_by_ball<F>(balls: usize, found: F) -> Vec<(u32, u32)>
+pub fn pairs_by_ball<F>(balls: usize, append_pairs: F) -> Vec<(u32, u32)>
 where
     F: Fn(usize, &mut Vec<(u32, u32)>) + Sync,
 {
@@ -145,7 +148,7 @@ where
         .into_par_iter()
         .with_min_len(256)
         .fold(Vec::new, |mut list, i| {
-            found(i, &mut list);
+            append_pairs(i, &mut list);
             list
         })
         .collect();

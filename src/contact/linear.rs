@@ -98,7 +98,7 @@ impl LinearFactors {
     /// Whether the law carries no shear force: without friction and a shear dashpot the shear spring is
     /// scaled to nothing each step.
     #[inline(always)]
-    pub fn frictionless(&self) -> bool {
+    fn frictionless(&self) -> bool {
         self.params.friction == 0.0 && self.params.shear_damping == 0.0
     }
 
@@ -283,6 +283,14 @@ pub struct TooDeep {
     pub overlap: f64,
 }
 
+impl TooDeep {
+    /// The contact of balls of radii `ri`, `rj` at `gap`, if it has gone too deep.
+    #[inline(always)]
+    fn past(gap: f64, ri: f64, rj: f64) -> Option<Self> {
+        (-gap > ri.min(rj)).then_some(TooDeep { overlap: -gap })
+    }
+}
+
 impl LinearPairs {
     pub fn new(params: &LinearParams) -> Self {
         LinearPairs {
@@ -313,12 +321,8 @@ impl LinearPairs {
             return (LinearState::default(), S::V::zero(), None);
         }
         let (shear_force, force) = self.law((i, j), balls).update(shear, &m.kinematics(), dt);
-        let r = balls.radius[i].min(balls.radius[j]);
-        (
-            LinearState { shear_force },
-            force,
-            (-m.gap > r).then_some(TooDeep { overlap: -m.gap }),
-        )
+        let deep = TooDeep::past(m.gap, balls.radius[i], balls.radius[j]);
+        (LinearState { shear_force }, force, deep)
     }
 
     /// The force on ball 2 of the contact of balls `pair` in motion `m`, while they touch, from the shear force
@@ -346,16 +350,18 @@ impl LinearPairs {
         c: Centres<S>,
     ) -> (LinearState<S>, ContactOut<S>, Option<TooDeep>) {
         let (ri, rj) = (balls.radius[i], balls.radius[j]);
-        let gap = c.dist - ri - rj;
+        let (gap, arms) = c.gap_and_arms(ri, rj);
+        // The caller's test on squared lengths lets through a pair whose root rounds to no overlap.
+        if gap >= 0.0 {
+            return (LinearState::default(), ContactOut::default(), None);
+        }
         let vn = (balls.velocity[j] - balls.velocity[i]).dot(c.normal);
         let law = self.law((i, j), balls);
         let force = c.normal * (law.kn * -gap - law.cn * vn);
-        let arms = (ri + 0.5 * gap, rj + 0.5 * gap);
-        let deep = (-gap > ri.min(rj)).then_some(TooDeep { overlap: -gap });
         (
             LinearState::default(),
             ContactOut::on_centre_line(force, c.normal, arms),
-            deep,
+            TooDeep::past(gap, ri, rj),
         )
     }
 
@@ -429,7 +435,7 @@ crate::checkpoint::persist!([S: Space] WallState<S> { shear_force, gap });
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::BallView;
+    use crate::ball::{BallSpec, Balls};
     use crate::space::{Vec3, D3};
 
     const DT: f64 = 1e-3;
@@ -488,26 +494,62 @@ mod tests {
         assert_eq!(law().update(kept, &apart, DT), (Vec3::zero(), Vec3::zero()));
     }
 
+    /// Two balls of rock density at `position` with `radius`, moving as `motion` gives (velocity, spin).
+    fn two_balls(position: [Vec3; 2], radius: [f64; 2], motion: [(Vec3, Vec3); 2]) -> Balls<D3> {
+        let mut balls = Balls::default();
+        for k in 0..2 {
+            balls
+                .add(BallSpec::new(position[k], radius[k], 2650.0))
+                .unwrap();
+            (balls.velocity[k], balls.spin[k]) = motion[k];
+        }
+        balls
+    }
+
+    /// A pair whose squared distance lies just below the squared sum of the radii but whose root rounds to no
+    /// overlap (a gap of +2e-19 m here) passes the pass's first test; frictionless, it must still get no
+    /// force, as the full law gives it none.
+    #[test]
+    fn a_frictionless_pair_at_the_touching_edge_gets_no_pull() {
+        let edge = Vec3([
+            -0.001925513340263528,
+            0.0003250094153003608,
+            -0.0009556078588360444,
+        ]);
+        let still = (Vec3::zero(), Vec3::zero());
+        let two = two_balls(
+            [Vec3::zero(), edge],
+            [0.0007287622212704527, 0.0014452706955539224],
+            [still; 2],
+        );
+        let (balls, radius) = (two.view(), &two.radius);
+        let d = two.position[1] - two.position[0];
+        let reach = radius[0] + radius[1];
+        assert!(d.norm2() < reach * reach, "the case left the edge");
+        assert!(balls.centres(0, 1).gap_and_arms(radius[0], radius[1]).0 >= 0.0);
+        let pairs = LinearPairs::new(&LinearParams::new(1e8, 2.0, 0.0));
+        let (_, out, _) = pairs.update(0, (0, 1), &balls, (), &LinearState::default(), DT);
+        assert_eq!(out, ContactOut::default());
+    }
+
     /// Without friction the full law scales its shear force to nothing: the pass's normal-only update gives
     /// its force and moments to the bit without a normal dashpot and to rounding with one, `k_n delta - c_n v_n`
     /// on the line of centres, and keeps no shear force, whatever the balls' spins and sliding; 3D.
     #[test]
     fn a_frictionless_contact_pushes_along_the_line_of_centres_alone() {
-        let position = [Vec3([0.0, 0.0, 0.0]), Vec3([0.0013, 0.0011, 0.0012])];
-        let velocity = [Vec3([0.02, -0.01, 0.03]), Vec3([-0.04, 0.05, 0.01])];
-        let spin = [Vec3([3.0, -1.0, 2.0]), Vec3([-2.0, 4.0, 1.0])];
-        let (radius, mass) = ([0.0011, 0.0010], [1.2e-5, 0.9e-5]);
-        let balls = BallView::<D3> {
-            position: &position,
-            velocity: &velocity,
-            spin: &spin,
-            radius: &radius,
-            mass: &mass,
-        };
-        let d = position[1] - position[0];
+        let two = two_balls(
+            [Vec3::zero(), Vec3([0.0013, 0.0011, 0.0012])],
+            [0.0011, 0.0010],
+            [
+                (Vec3([0.02, -0.01, 0.03]), Vec3([3.0, -1.0, 2.0])),
+                (Vec3([-0.04, 0.05, 0.01]), Vec3([-2.0, 4.0, 1.0])),
+            ],
+        );
+        let (balls, radius) = (two.view(), &two.radius);
+        let d = two.position[1] - two.position[0];
         let dist = d.norm();
         let (n, overlap) = (d * (1.0 / dist), 0.0021 - dist);
-        let vn = (velocity[1] - velocity[0]).dot(n);
+        let vn = (two.velocity[1] - two.velocity[0]).dot(n);
         for normal_damping in [0.0, 0.3] {
             let params = LinearParams {
                 normal_damping,

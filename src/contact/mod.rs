@@ -771,6 +771,14 @@ impl<S: Space> Centres<S> {
         };
         Centres { dist, normal }
     }
+
+    /// The gap between balls of radii `ri` and `rj` on this line, and the arms from their centres to the
+    /// contact point, which sits mid-gap.
+    #[inline(always)]
+    pub fn gap_and_arms(&self, ri: f64, rj: f64) -> (f64, (f64, f64)) {
+        let gap = self.dist - ri - rj;
+        (gap, (ri + 0.5 * gap, rj + 0.5 * gap))
+    }
 }
 
 impl<S: Space> BallView<'_, S> {
@@ -789,9 +797,8 @@ impl<S: Space> BallView<'_, S> {
     #[inline(always)]
     pub fn motion(&self, i: usize, j: usize, c: Centres<S>) -> PairMotion<S> {
         let (ri, rj) = (self.radius[i], self.radius[j]);
-        let (normal, dist) = (c.normal, c.dist);
-        let gap = dist - ri - rj;
-        let arms = (ri + 0.5 * gap, rj + 0.5 * gap);
+        let normal = c.normal;
+        let (gap, arms) = c.gap_and_arms(ri, rj);
         // The point is `arms.0 n` from ball 1's centre and `-arms.1 n` from ball 2's, so the two surface
         // velocities `v + w x r` differ by one cross product.
         let spin = self.spin[j] * arms.1 + self.spin[i] * arms.0;
