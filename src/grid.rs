@@ -138,8 +138,8 @@ pub fn near_pairs<S: Space>(
     }))
 }
 
-/// The pairs `append_pairs(i, list)` appends for each ball `i` of `0..balls`, in ball order, worked out in parallel:
-/// one list per run of balls rather than one per ball, so a rebuild allocates a few dozen times.
+/// The pairs `append_pairs(i, list)` appends for each ball `i` of `0..balls`, in ball order, worked out in
+/// parallel: one list per run of balls rather than one per ball, so a rebuild allocates a few dozen times.
 pub fn pairs_by_ball<F>(balls: usize, append_pairs: F) -> Vec<(u32, u32)>
 where
     F: Fn(usize, &mut Vec<(u32, u32)>) + Sync,

@@ -403,10 +403,11 @@ impl<S: Space> PairModel<S> for LinearPairs {
             // The same pairs as `dist >= reach`, but for one at exactly `reach`, whose law gives no force.
             return (LinearState::default(), ContactOut::default(), None);
         }
+        let centres = Centres::along(d, dist2);
         if self.factors.frictionless() {
-            return self.normal_only((i, j), balls, Centres::along(d, dist2));
+            return self.normal_only((i, j), balls, centres);
         }
-        let m = balls.motion(i, j, Centres::along(d, dist2));
+        let m = balls.motion(i, j, centres);
         let (state, force, deep) = self.contact((i, j), balls, &m, old.shear_force, dt);
         (
             state,

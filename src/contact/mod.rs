@@ -3,8 +3,8 @@
 //! without bonds or joints stores and loops over none. A bonded pair's linear contact lives in its bond's
 //! slot, not in the linear list, so that one pass works out the pair's motion for both (a broken bond's
 //! slot keeps it until the next list build hands it to the linear list). State and output are kept apart
-//! and both are double-buffered: a force pass reads `cur` and writes `nxt`, and only a step that succeeds swaps them, which
-//! is what keeps the state before a failed step readable.
+//! and both are double-buffered: a force pass reads `cur` and writes `nxt`, and only a step that succeeds
+//! swaps them, which is what keeps the state before a failed step readable.
 //!
 //! A ball-ball model implements [`PairModel`]: from the pair's motion and its old state it returns the new
 //! state, what the contact puts on its balls ([`ContactOut`]) and an optional event (a bond break, a contact
