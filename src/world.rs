@@ -1637,7 +1637,9 @@ struct Motion {
 }
 
 /// Stage 2: `v += dt F/m` with local damping `F_i - alpha |F_i| sign(v_i)`, then `x += dt v`; the step's force
-/// and moment sums start from zero here, where each ball's are in cache anyway.
+/// and moment sums start from zero here, where each ball's are in cache anyway. Runs in blocks of balls, each a
+/// plain loop over the block's slices, so that no array is bounds-checked ball by ball (a ball through rayon's
+/// iterator took about twice the time).
 fn law_of_motion<S: Space>(
     b: &Balls<S>,
     scale: &[f64],
@@ -1646,58 +1648,159 @@ fn law_of_motion<S: Space>(
     dt: f64,
     out: &mut Scratch<S>,
 ) -> Motion {
-    let alpha = s.local_damping;
-    let damp = |f: f64, v: f64| {
-        if alpha == 0.0 {
-            f
-        } else {
-            f - alpha * f.abs() * v.signum() * f64::from(v != 0.0)
-        }
+    let step = BallStep {
+        b,
+        scale,
+        reference: (reference.len() == b.len()).then_some(reference),
+        alpha: s.local_damping,
+        gravity: s.gravity,
+        dt,
     };
-    let referenced = reference.len() == b.len();
-    // Squared lengths: the root of the largest is the largest root, to the bit.
-    let (moved2, speed2, fault) = out
+    let reach = out
         .position
-        .par_iter_mut()
-        .zip(out.velocity.par_iter_mut())
-        .zip(out.spin.par_iter_mut())
-        .zip(out.force.par_iter_mut())
-        .zip(out.moment.par_iter_mut())
+        .par_chunks_mut(GRAIN)
+        .zip(out.velocity.par_chunks_mut(GRAIN))
+        .zip(out.spin.par_chunks_mut(GRAIN))
+        .zip(out.force.par_chunks_mut(GRAIN))
+        .zip(out.moment.par_chunks_mut(GRAIN))
         .enumerate()
-        .with_min_len(GRAIN)
-        .map(|(i, ((((x, v), w), f_sum), m_sum))| {
-            let inertial = scale.get(i).copied().unwrap_or(1.0);
-            *v = if b.fixity[i].translation {
-                b.velocity[i]
-            } else {
-                let f = b.force[i] + b.external_force[i] + s.gravity * b.mass[i];
-                b.velocity[i] + f.zip_map(b.velocity[i], damp) * (dt / (b.mass[i] * inertial))
-            };
-            *w = if b.fixity[i].rotation {
-                b.spin[i]
-            } else {
-                let m = b.moment[i] + b.external_moment[i];
-                b.spin[i] + m.zip_map(b.spin[i], damp) * (dt / (b.inertia[i] * inertial))
-            };
-            *x = b.position[i] + *v * dt;
-            *f_sum = S::V::zero();
-            *m_sum = S::A::zero();
-            let moved2 = if referenced {
-                (*x - reference[i]).norm2()
-            } else {
-                f64::INFINITY
-            };
-            let finite = x.is_finite() && v.is_finite() && w.is_finite();
-            (moved2, v.norm2(), if finite { usize::MAX } else { i })
-        })
-        .reduce(
-            || (0.0, 0.0, usize::MAX),
-            |a, c| (a.0.max(c.0), a.1.max(c.1), a.2.min(c.2)),
-        );
+        .map(|(c, ((((x, v), w), f), m))| step.block(c * GRAIN, x, v, w, f, m))
+        .reduce(|| Reach::NONE, Reach::max);
     Motion {
-        moved: moved2.sqrt(),
-        speed: speed2.sqrt(),
-        fault: (fault != usize::MAX).then_some(fault),
+        moved: reach.moved2.sqrt(),
+        speed: reach.speed2.sqrt(),
+        fault: reach.fault,
+    }
+}
+
+/// The largest squared displacement and squared speed over some balls (squared lengths: the root of the
+/// largest is the largest root, to the bit), and the first of them gone non-finite.
+#[derive(Clone, Copy)]
+struct Reach {
+    moved2: f64,
+    speed2: f64,
+    fault: Option<usize>,
+}
+
+impl Reach {
+    const NONE: Reach = Reach {
+        moved2: 0.0,
+        speed2: 0.0,
+        fault: None,
+    };
+
+    /// Over both sets of balls; the order does not matter, so neither does the thread count.
+    #[inline(always)]
+    fn max(self, o: Reach) -> Reach {
+        Reach {
+            moved2: self.moved2.max(o.moved2),
+            speed2: self.speed2.max(o.speed2),
+            fault: match (self.fault, o.fault) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            },
+        }
+    }
+}
+
+/// What the law of motion reads for every ball.
+struct BallStep<'a, S: Space> {
+    b: &'a Balls<S>,
+    scale: &'a [f64],
+    reference: Option<&'a [S::V]>,
+    alpha: f64,
+    gravity: S::V,
+    dt: f64,
+}
+
+impl<S: Space> BallStep<'_, S> {
+    /// Balls `first..` (at most `GRAIN`) into the block's slices of the step's arrays. The factors `dt / m`
+    /// and `dt / I` are divided out for the whole block first, where the divisions go side by side instead of
+    /// each holding up its ball's update.
+    fn block(
+        &self,
+        first: usize,
+        x: &mut [S::V],
+        v: &mut [S::V],
+        w: &mut [S::A],
+        f: &mut [S::V],
+        m: &mut [S::A],
+    ) -> Reach {
+        let (b, dt) = (self.b, self.dt);
+        let balls = first..first + x.len();
+        let (mut per_mass, mut per_inertia) = ([0.0; GRAIN], [0.0; GRAIN]);
+        self.per_inertia(first, &b.mass[balls.clone()], &mut per_mass);
+        self.per_inertia(first, &b.inertia[balls.clone()], &mut per_inertia);
+        f.fill(S::V::zero());
+        m.fill(S::A::zero());
+        let (x0, v0, w0) = (
+            &b.position[balls.clone()],
+            &b.velocity[balls.clone()],
+            &b.spin[balls.clone()],
+        );
+        let (force, moment) = (&b.force[balls.clone()], &b.moment[balls.clone()]);
+        let (external_force, external_moment) = (
+            &b.external_force[balls.clone()],
+            &b.external_moment[balls.clone()],
+        );
+        let (mass, fixity) = (&b.mass[balls.clone()], &b.fixity[balls.clone()]);
+        let reference = self.reference.map(|r| &r[balls]);
+        let mut reach = Reach::NONE;
+        for d in 0..x.len() {
+            v[d] = if fixity[d].translation {
+                v0[d]
+            } else {
+                let f = force[d] + external_force[d] + self.gravity * mass[d];
+                v0[d] + self.damped(f, v0[d]) * per_mass[d]
+            };
+            w[d] = if fixity[d].rotation {
+                w0[d]
+            } else {
+                let m = moment[d] + external_moment[d];
+                w0[d] + self.damped(m, w0[d]) * per_inertia[d]
+            };
+            x[d] = x0[d] + v[d] * dt;
+            let finite = x[d].is_finite() && v[d].is_finite() && w[d].is_finite();
+            reach = reach.max(Reach {
+                moved2: reference.map_or(f64::INFINITY, |r| (x[d] - r[d]).norm2()),
+                speed2: v[d].norm2(),
+                fault: (!finite).then_some(first + d),
+            });
+        }
+        reach
+    }
+
+    /// `dt / (inertia * scale)` of each ball of a block from ball `first`, a scale of 1 without density
+    /// scaling.
+    #[inline(always)]
+    fn per_inertia(&self, first: usize, inertia: &[f64], out: &mut [f64; GRAIN]) {
+        let dt = self.dt;
+        match self.scale.get(first..first + inertia.len()) {
+            Some(scale) => {
+                for ((o, &i), &s) in out.iter_mut().zip(inertia).zip(scale) {
+                    *o = dt / (i * s);
+                }
+            }
+            None => {
+                for (o, &i) in out.iter_mut().zip(inertia) {
+                    *o = dt / i;
+                }
+            }
+        }
+    }
+
+    /// Local damping of force `f` on a ball moving at `v`, component by component:
+    /// `f - alpha |f| sign(v)`, nothing where a component of `v` is zero.
+    #[inline(always)]
+    fn damped<V: Vector>(&self, f: V, v: V) -> V {
+        let alpha = self.alpha;
+        if alpha == 0.0 {
+            return f;
+        }
+        // `sign(v)` as 1 or -1, and `v` itself where it is a zero (or NaN): the same bits as
+        // `signum(v) * (v != 0)` in about half the instructions.
+        let sign = |v: f64| if v.abs() > 0.0 { 1.0f64.copysign(v) } else { v };
+        f.zip_map(v, |f, v| f - alpha * f.abs() * sign(v))
     }
 }
 
