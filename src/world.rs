@@ -1638,8 +1638,8 @@ struct Motion {
 
 /// Stage 2: `v += dt F/m` with local damping `F_i - alpha |F_i| sign(v_i)`, then `x += dt v`; the step's force
 /// and moment sums start from zero here, where each ball's are in cache anyway. Runs in blocks of balls, each a
-/// plain loop over the block's slices, so that no array is bounds-checked ball by ball (a ball through rayon's
-/// iterator took about twice the time).
+/// plain loop over the block's slices, so that no array is bounds-checked ball by ball. With the divisions
+/// and the sign of [`BallStep`], this halved the stage against one ball at a time through rayon's iterator.
 fn law_of_motion<S: Space>(
     b: &Balls<S>,
     scale: &[f64],
@@ -1729,8 +1729,8 @@ impl<S: Space> BallStep<'_, S> {
         let (b, dt) = (self.b, self.dt);
         let balls = first..first + x.len();
         let (mut per_mass, mut per_inertia) = ([0.0; GRAIN], [0.0; GRAIN]);
-        self.per_inertia(first, &b.mass[balls.clone()], &mut per_mass);
-        self.per_inertia(first, &b.inertia[balls.clone()], &mut per_inertia);
+        self.dt_over(first, &b.mass[balls.clone()], &mut per_mass);
+        self.dt_over(first, &b.inertia[balls.clone()], &mut per_inertia);
         f.fill(S::V::zero());
         m.fill(S::A::zero());
         let (x0, v0, w0) = (
@@ -1770,10 +1770,10 @@ impl<S: Space> BallStep<'_, S> {
         reach
     }
 
-    /// `dt / (inertia * scale)` of each ball of a block from ball `first`, a scale of 1 without density
-    /// scaling.
+    /// `dt / (inertia * scale)` of each ball of a block from ball `first`, for its mass or its moment of
+    /// inertia, a scale of 1 without density scaling.
     #[inline(always)]
-    fn per_inertia(&self, first: usize, inertia: &[f64], out: &mut [f64; GRAIN]) {
+    fn dt_over(&self, first: usize, inertia: &[f64], out: &mut [f64; GRAIN]) {
         let dt = self.dt;
         match self.scale.get(first..first + inertia.len()) {
             Some(scale) => {
