@@ -1537,15 +1537,20 @@ impl<S: Space> World<S> {
         });
         // A step writes every output before anything reads it, so the joints need only their states.
         let joints = PairContacts::from_sorted(n, joint_pairs);
-        let wall_pairs = pairs_by_ball(n, |i, found| {
-            for (k, w) in self.walls.iter().enumerate() {
-                if let Some(s) = w.distance_within(x[i], r[i] + self.skin) {
-                    if s > -r[i] && s - r[i] < self.skin {
-                        found.push((i as u32, k as u32));
+        // A scene without walls does not visit its balls for them.
+        let wall_pairs = if self.walls.is_empty() {
+            Vec::new()
+        } else {
+            pairs_by_ball(n, |i, found| {
+                for (k, w) in self.walls.iter().enumerate() {
+                    if let Some(s) = w.distance_within(x[i], r[i] + self.skin) {
+                        if s > -r[i] && s - r[i] < self.skin {
+                            found.push((i as u32, k as u32));
+                        }
                     }
                 }
-            }
-        });
+            })
+        };
         let walls = self.wall_contacts.rebuilt(n, wall_pairs);
         Ok(Lists {
             linear,
