@@ -14,7 +14,8 @@ use crate::ball::{BallSpec, Balls, Fixity};
 use crate::checkpoint::{Persist, Reader};
 use crate::contact::linear::{LinearPairs, LinearParams, LinearState, TooDeep};
 use crate::contact::parallel_bond::{
-    BondEvent, BondFailure, BondPairs, BondParams, BondState, BondStatus, Bonds, BreakMode,
+    BondEvent, BondFailure, BondPairs, BondParams, BondState, BondStatus, BondedPair, Bonds,
+    BreakMode,
 };
 use crate::contact::smooth_joint::{entry_closures, JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
@@ -793,9 +794,7 @@ impl<S: Space> World<S> {
         let listed = (0..l.len())
             .filter(|&k| carries(&l.out.cur[k]))
             .map(|k| (l.pairs[k], l.out.cur[k].force));
-        let bonded = self
-            .bond_forces()
-            .filter_map(|(pair, (contact, _))| contact.map(|f| (pair, f)));
+        let bonded = self.bonded_contact_forces();
         let mut all: Vec<_> = listed.chain(bonded).collect();
         all.sort_unstable_by_key(|c| c.0);
         all.into_iter().map(|(pair, f)| self.report(pair, f))
@@ -805,6 +804,20 @@ impl<S: Space> World<S> {
     /// its bond (while intact), in the committed state.
     #[allow(clippy::type_complexity)]
     fn bond_forces(&self) -> impl Iterator<Item = ((u32, u32), (Option<S::V>, Option<S::V>))> + '_ {
+        self.bond_slots(|model, k, pair, balls, state| {
+            (
+                model.contact_force(k, pair, balls, state),
+                model.bond_force(k, &state.bond, || balls.centres(pair.0, pair.1).normal),
+            )
+        })
+    }
+
+    /// What `what` gives for each bond slot (its model, index, pair and committed state), with the slot's
+    /// pair, in slot order: each report works out only the forces it needs.
+    fn bond_slots<'a, T>(
+        &'a self,
+        what: impl Fn(&BondPairs, usize, (usize, usize), &BallView<S>, &BondedPair<S>) -> T + 'a,
+    ) -> impl Iterator<Item = ((u32, u32), T)> + 'a {
         let contact = LinearPairs::new(&self.settings.linear);
         let c = &self.bonds.contacts;
         (0..c.len()).map(move |k| {
@@ -815,19 +828,27 @@ impl<S: Space> World<S> {
             };
             let (i, j) = c.pairs[k];
             let pair = (i as usize, j as usize);
-            let forces = model.forces(k, pair, &self.balls.view(), &c.state.cur[k]);
-            (c.pairs[k], forces)
+            let found = what(&model, k, pair, &self.balls.view(), &c.state.cur[k]);
+            (c.pairs[k], found)
         })
+    }
+
+    /// The bonded pairs' linear contact forces on ball 2 while their balls touch.
+    fn bonded_contact_forces(&self) -> impl Iterator<Item = ((u32, u32), S::V)> + '_ {
+        self.bond_slots(|model, k, pair, balls, state| model.contact_force(k, pair, balls, state))
+            .filter_map(|(pair, f)| f.map(|f| (pair, f)))
     }
 
     fn report(&self, (i, j): (u32, u32), force: S::V) -> ContactReport<S> {
         let b = &self.balls;
         let (i, j) = (i as usize, j as usize);
+        let c = b.view().centres(i, j);
+        let (_, arms) = c.gap_and_arms(b.radius[i], b.radius[j]);
         ContactReport {
             balls: (b.id[i], b.id[j]),
             force,
             // Every model's force acts halfway across the gap on the line of centres.
-            point: b.view().pair(i, j).point,
+            point: b.position[i] + c.normal * arms.0,
         }
     }
 
@@ -842,15 +863,17 @@ impl<S: Space> World<S> {
 
     pub fn contact_count(&self) -> usize {
         let listed = self.linear.out.cur.iter().filter(|o| carries(o)).count();
-        listed + self.bond_forces().filter(|f| f.1 .0.is_some()).count()
+        listed + self.bonded_contact_forces().count()
     }
 
     /// Intact bonds with their force on the second ball.
     pub fn bonds(&self) -> impl Iterator<Item = (ContactReport<S>, BondState<S>)> + '_ {
-        let c = &self.bonds.contacts;
-        self.bond_forces()
-            .zip(&c.state.cur)
-            .filter_map(|((pair, (_, bond)), s)| bond.map(|f| (self.report(pair, f), s.bond)))
+        self.bond_slots(|model, k, pair, balls, state| {
+            model
+                .bond_force(k, &state.bond, || balls.centres(pair.0, pair.1).normal)
+                .map(|f| (f, state.bond))
+        })
+        .filter_map(|(pair, found)| found.map(|(f, bond)| (self.report(pair, f), bond)))
     }
 
     pub fn bond_count(&self) -> usize {

@@ -491,26 +491,33 @@ impl BondPairs<'_> {
         (state, out, deep.or(broke))
     }
 
-    /// The forces on ball 2 of slot `k`'s linear contact (while its balls touch) and bond (while intact) in the
-    /// committed state `state`, worked out again from it (the slot's output holds only their sum).
-    pub fn forces<S: Space>(
+    /// The force on ball 2 of slot `k`'s linear contact while its balls touch, in the committed state
+    /// `state`, worked out again from it (the slot's output holds only the sum with the bond's).
+    pub fn contact_force<S: Space>(
         &self,
         k: usize,
         (i, j): (usize, usize),
         balls: &BallView<S>,
         state: &BondedPair<S>,
-    ) -> (Option<S::V>, Option<S::V>) {
+    ) -> Option<S::V> {
         if self.status[k] == BondStatus::Idle {
-            return (None, None);
+            return None;
         }
         let m = balls.pair(i, j);
-        let contact = self
-            .contact
-            .applied((i, j), balls, &m, state.contact.shear_force);
-        let b = &state.bond;
-        let bond = (self.status[k] == BondStatus::Intact)
-            .then(|| m.normal * b.normal_force + b.shear_force);
-        (contact, bond)
+        self.contact
+            .applied((i, j), balls, &m, state.contact.shear_force)
+    }
+
+    /// The force on ball 2 of slot `k`'s bond while intact, from its committed state `bond` on the line of
+    /// centres whose direction `normal` gives (worked out only for an intact bond).
+    pub fn bond_force<S: Space>(
+        &self,
+        k: usize,
+        bond: &BondState<S>,
+        normal: impl FnOnce() -> S::V,
+    ) -> Option<S::V> {
+        (self.status[k] == BondStatus::Intact)
+            .then(|| normal() * bond.normal_force + bond.shear_force)
     }
 }
 

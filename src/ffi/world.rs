@@ -910,9 +910,17 @@ pub extern "C" fn rd_world_get_contacts(
 ) -> rd_status {
     guard(|| {
         let w = world_ref(world)?;
-        dispatch!(AnyWorld, w, w => {
-            copy_list(w.contact_count(), contacts(w), out, capacity, count, "contacts")
-        })
+        // Collected once: a bonded pair's contact force is worked out again from its state, so counting
+        // first and copying after would work it out twice.
+        let list: Vec<rd_contact> = dispatch!(AnyWorld, w, w => contacts(w).collect());
+        copy_list(
+            list.len(),
+            list.into_iter(),
+            out,
+            capacity,
+            count,
+            "contacts",
+        )
     })
 }
 
