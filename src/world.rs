@@ -804,16 +804,11 @@ impl<S: Space> World<S> {
     /// its bond (while intact), in the committed state.
     #[allow(clippy::type_complexity)]
     fn bond_forces(&self) -> impl Iterator<Item = ((u32, u32), (Option<S::V>, Option<S::V>))> + '_ {
-        self.bond_slots(|model, k, pair, balls, state| {
-            (
-                model.contact_force(k, pair, balls, state),
-                model.bond_force(k, &state.bond, || balls.centres(pair.0, pair.1).normal),
-            )
-        })
+        self.bond_slots(|model, k, pair, balls, state| model.forces(k, pair, balls, state))
     }
 
     /// What `what` gives for each bond slot (its model, index, pair and committed state), with the slot's
-    /// pair, in slot order: each report works out only the forces it needs.
+    /// pair, in slot order.
     fn bond_slots<'a, T>(
         &'a self,
         what: impl Fn(&BondPairs, usize, (usize, usize), &BallView<S>, &BondedPair<S>) -> T + 'a,
@@ -833,10 +828,11 @@ impl<S: Space> World<S> {
         })
     }
 
-    /// The bonded pairs' linear contact forces on ball 2 while their balls touch.
+    /// The bonded pairs' linear contact forces on ball 2 while their balls touch (their bonds' forces, a few
+    /// products once the pair's motion is known, are dropped).
     fn bonded_contact_forces(&self) -> impl Iterator<Item = ((u32, u32), S::V)> + '_ {
-        self.bond_slots(|model, k, pair, balls, state| model.contact_force(k, pair, balls, state))
-            .filter_map(|(pair, f)| f.map(|f| (pair, f)))
+        self.bond_forces()
+            .filter_map(|(pair, (contact, _))| contact.map(|f| (pair, f)))
     }
 
     fn report(&self, (i, j): (u32, u32), force: S::V) -> ContactReport<S> {

@@ -491,21 +491,23 @@ impl BondPairs<'_> {
         (state, out, deep.or(broke))
     }
 
-    /// The force on ball 2 of slot `k`'s linear contact while its balls touch, in the committed state
-    /// `state`, worked out again from it (the slot's output holds only the sum with the bond's).
-    pub fn contact_force<S: Space>(
+    /// The forces on ball 2 of slot `k`'s linear contact (while its balls touch) and bond (while intact) in the
+    /// committed state `state`, worked out again from it (the slot's output holds only their sum).
+    pub fn forces<S: Space>(
         &self,
         k: usize,
         (i, j): (usize, usize),
         balls: &BallView<S>,
         state: &BondedPair<S>,
-    ) -> Option<S::V> {
+    ) -> (Option<S::V>, Option<S::V>) {
         if self.status[k] == BondStatus::Idle {
-            return None;
+            return (None, None);
         }
         let m = balls.pair(i, j);
-        self.contact
-            .applied((i, j), balls, &m, state.contact.shear_force)
+        let contact = self
+            .contact
+            .applied((i, j), balls, &m, state.contact.shear_force);
+        (contact, self.bond_force(k, &state.bond, || m.normal))
     }
 
     /// The force on ball 2 of slot `k`'s bond while intact, from its committed state `bond` on the line of
