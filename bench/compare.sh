@@ -86,8 +86,8 @@ if [ "$tests" = 1 ]; then
   git worktree add --detach "$out/base" "$base" >/dev/null 2>&1
   (cd "$out/base" && cargo build --release -p rockdem-calib --bin calibrate >&2)
   echo
-  echo "| virtual test | seeds | base $base [s] | this [s] | speed-up | E base / this [GPa] | UCS base / this [MPa] |"
-  echo "|---|---|---|---|---|---|---|"
+  echo "| virtual test | seeds | base $base [s] | this [s] | speed-up | steps base / this | speed-up per step | E base / this [GPa] | UCS base / this [MPa] |"
+  echo "|---|---|---|---|---|---|---|---|---|"
   # 3D: the shipped seed; 2D: eight seeds, since one 300-ball specimen's UCS moves by 10-20% with any change
   # of rounding (a different specimen comes out of genesis), and only the means can agree within 1%.
   for dim in 3 2; do
@@ -110,7 +110,7 @@ def load(b):
     for s in seeds:
         j = json.load(open(f"{out}/ucs_{dim}_{b}_{s}.json"))
         t0, t1 = map(float, open(f"{out}/time_{dim}_{b}_{s}").read().split())
-        runs.append((j["young_modulus_pa"] / 1e9, j["ucs_pa"] / 1e6, t1 - t0))
+        runs.append((j["young_modulus_pa"] / 1e9, j["ucs_pa"] / 1e6, t1 - t0, j["steps"]))
     return runs
 def show(values):
     m = statistics.mean(values)
@@ -119,9 +119,12 @@ def show(values):
     return f"{m:.3f} +- {statistics.stdev(values) / len(values) ** 0.5:.3f}"
 a, b = load("base"), load("this")
 ta, tb = sum(r[2] for r in a), sum(r[2] for r in b)
+# Genesis and the test stop on what the specimen does, so the two builds need not take the same steps (a
+# change of genesis, or of rounding, makes another specimen): the time per step tells the kernel's share.
+na, nb = sum(r[3] for r in a), sum(r[3] for r in b)
 col = lambda runs, k: [r[k] for r in runs]
-print(f"| {dim}D UCS, table2.toml | {len(seeds)} | {ta:.1f} | {tb:.1f} | {ta / tb:.2f}x | "
-      f"{show(col(a, 0))} / {show(col(b, 0))} | {show(col(a, 1))} / {show(col(b, 1))} |")
+print(f"| {dim}D UCS, table2.toml | {len(seeds)} | {ta:.1f} | {tb:.1f} | {ta / tb:.2f}x | {na} / {nb} | "
+      f"{(ta / na) / (tb / nb):.2f}x | {show(col(a, 0))} / {show(col(b, 0))} | {show(col(a, 1))} / {show(col(b, 1))} |")
 EOF
   done
   git worktree remove --force "$out/base"
