@@ -120,10 +120,11 @@ def show(values):
 a, b = load("base"), load("this")
 ta, tb = sum(r[2] for r in a), sum(r[2] for r in b)
 # Genesis and the test stop on what the specimen does, so the two builds need not take the same steps (a
-# change of genesis, or of rounding, makes another specimen): the time per step tells the kernel's share.
+# change of genesis, or of rounding, makes another specimen): the time per step, averaged over each build's own
+# mix of genesis and test steps, tells more of the kernel's share than the time alone.
 na, nb = sum(r[3] for r in a), sum(r[3] for r in b)
 col = lambda runs, k: [r[k] for r in runs]
-print(f"| {dim}D UCS, table2.toml | {len(seeds)} | {ta:.1f} | {tb:.1f} | {ta / tb:.2f}x | {na} / {nb} | "
+print(f"| {dim}D UCS, table2.toml | {len(seeds)} | {ta:.1f} | {tb:.1f} | {ta / tb:.2f}x | {na:,} / {nb:,} | "
       f"{(ta / na) / (tb / nb):.2f}x | {show(col(a, 0))} / {show(col(b, 0))} | {show(col(a, 1))} / {show(col(b, 1))} |")
 EOF
   done
