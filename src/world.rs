@@ -844,7 +844,7 @@ impl<S: Space> World<S> {
             balls: (b.id[i], b.id[j]),
             force,
             // Every model's force acts halfway across the gap on the line of centres.
-            point: b.position[i] + c.normal * arms.0,
+            point: c.point(b.position[i], arms.0),
         }
     }
 

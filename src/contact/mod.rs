@@ -779,6 +779,12 @@ impl<S: Space> Centres<S> {
         let gap = self.dist - ri - rj;
         (gap, (ri + 0.5 * gap, rj + 0.5 * gap))
     }
+
+    /// The contact point `arm1` along this line from ball 1's centre `x1`.
+    #[inline(always)]
+    pub fn point(&self, x1: S::V, arm1: f64) -> S::V {
+        x1 + self.normal * arm1
+    }
 }
 
 impl<S: Space> BallView<'_, S> {
@@ -805,7 +811,7 @@ impl<S: Space> BallView<'_, S> {
         PairMotion {
             normal,
             gap,
-            point: self.position[i] + normal * arms.0,
+            point: c.point(self.position[i], arms.0),
             arms,
             relative_velocity: self.velocity[j] - self.velocity[i] - S::spin_cross(spin, normal),
             relative_spin: self.spin[j] - self.spin[i],
