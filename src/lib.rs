@@ -23,6 +23,7 @@ pub const RESULTS_REVISION: u32 = 8;
 pub mod ball;
 pub mod checkpoint;
 pub mod contact;
+pub mod cpu;
 pub mod error;
 pub mod ffi;
 pub mod fit;

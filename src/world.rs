@@ -1688,7 +1688,12 @@ fn law_of_motion<S: Space>(
         .zip(out.force.par_chunks_mut(GRAIN))
         .zip(out.moment.par_chunks_mut(GRAIN))
         .enumerate()
-        .map(|(c, ((((x, v), w), f), m))| step.block(c * GRAIN, x, v, w, f, m))
+        .map(|(c, ((((x, v), w), f), m))| {
+            crate::cpu::hot(
+                #[inline(always)]
+                || step.block(c * GRAIN, x, v, w, f, m),
+            )
+        })
         .reduce(|| Reach::NONE, Reach::max);
     Motion {
         moved: reach.moved2.sqrt(),
@@ -1741,6 +1746,7 @@ impl<S: Space> BallStep<'_, S> {
     /// Balls `first..` (at most `GRAIN`) into the block's slices of the step's arrays. The factors `dt / m`
     /// and `dt / I` are divided out for the whole block first, where the divisions go side by side instead of
     /// each holding up its ball's update.
+    #[inline(always)]
     fn block(
         &self,
         first: usize,

@@ -107,6 +107,9 @@ struct Args {
     /// spaced between lattice layers, before the bonds go in (a pair across a joint is the joint's).
     #[arg(long, default_value_t = 0)]
     joints: usize,
+    /// Keep the hot loops on their baseline copy where the CPU has AVX-512 (rockdem::cpu).
+    #[arg(long)]
+    baseline: bool,
 }
 
 // ---- scene parameters -------------------------------------------------------------------------------------
@@ -984,6 +987,7 @@ fn run(args: &Args) -> rockdem::Result<Report> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    rockdem::cpu::allow_wide_registers(!args.baseline);
     let report = match args.scene {
         SceneKind::Ucs | SceneKind::Shear => lab::run(&args),
         _ => run(&args).map(|r| if args.json { r.json() + "\n" } else { r.text() }),

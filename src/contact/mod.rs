@@ -285,6 +285,14 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
     }
 
     fn block(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
+        crate::cpu::hot(
+            #[inline(always)]
+            || self.block_loop(b),
+        )
+    }
+
+    #[inline(always)]
+    fn block_loop(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
         let start = self.adjacency.owned_from(b.first);
         // Past the block's last contact this works out the next block's first, unused; past the list, none.
         let ahead_of = |k: usize| {

@@ -19,6 +19,7 @@ mod fuzz_inputs;
 mod header_is_current;
 mod impact_restitution;
 mod incline_sliding;
+mod instruction_set_determinism;
 mod joint_closure;
 mod joint_input_refused;
 mod jsc_no_interlocking;
