@@ -175,11 +175,12 @@ fn report(args: &Args, micro: &Path, t: &Timed) -> String {
             .map(|(k, v)| format!("\"{k}\":{}", num(*v)))
             .collect();
         return format!(
-            "{{\"scene\":\"{}\",\"dim\":{},\"threads\":{},\"micro\":\"{}\",\"balls\":{},\"genesis_seconds\":{},\
+            "{{\"scene\":\"{}\",\"dim\":{},\"threads\":{},\"hot_loops\":\"{}\",\"micro\":\"{}\",\"balls\":{},\"genesis_seconds\":{},\
              \"genesis_steps\":{},\"genesis_stage_seconds\":{{{}}},\"tests\":[{}]}}\n",
             args.scene.name(),
             args.dim,
             args.threads,
+            crate::hot_copy(),
             micro.display(),
             t.balls,
             num(t.genesis_s),
@@ -189,12 +190,13 @@ fn report(args: &Args, micro: &Path, t: &Timed) -> String {
         );
     }
     let mut o = format!(
-        "scene {} ({}D, {}), {} balls, {} threads\ngenesis  {:.2} s, {} steps\n",
+        "scene {} ({}D, {}), {} balls, {} threads, hot loops {}\ngenesis  {:.2} s, {} steps\n",
         args.scene.name(),
         args.dim,
         micro.display(),
         t.balls,
         args.threads,
+        crate::hot_copy(),
         t.genesis_s,
         t.genesis_steps,
     );

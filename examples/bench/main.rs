@@ -737,6 +737,7 @@ impl Report {
             );
         }
         let _ = writeln!(o, "threads            {}", self.threads);
+        let _ = writeln!(o, "hot loops          {}", hot_copy());
         let _ = writeln!(o, "balls              {}", self.balls);
         let _ = writeln!(
             o,
@@ -832,6 +833,7 @@ impl Report {
         let mut o = String::from("{");
         let _ = write!(o, "\"scene\":\"{}\"", self.scene.name());
         let _ = write!(o, ",\"threads\":{}", self.threads);
+        let _ = write!(o, ",\"hot_loops\":\"{}\"", hot_copy());
         let _ = write!(o, ",\"balls\":{}", self.balls);
         let _ = write!(o, ",\"contacts\":{}", self.contacts);
         let _ = write!(o, ",\"bonds\":{}", self.bonds);
@@ -935,6 +937,15 @@ fn num(x: f64) -> String {
         format!("{x:e}")
     } else {
         "null".into()
+    }
+}
+
+/// Which copy of the kernel's hot loops ran (`rockdem::cpu`).
+fn hot_copy() -> &'static str {
+    if rockdem::cpu::wide_registers() {
+        "avx512"
+    } else {
+        "baseline"
     }
 }
 
