@@ -1,23 +1,71 @@
-//! The hot loops, compiled twice: once for the baseline x86-64 that every build targets, and once for the
-//! AVX-512 registers (x86-64-v4), which a run takes where its CPU has them. A contact's update keeps some 40
-//! values live, more than the baseline's 16 vector registers hold, so they spill onto the stack; AVX-512 has
-//! 32, and its instructions reach them even for scalar arithmetic. Both copies do the same IEEE operations on
-//! the same values in the same order (Rust neither fuses nor reorders them), so they give the same bits, and a
-//! result does not depend on the machine it ran on.
+//! The hot loops, compiled twice: once for the baseline x86-64 that every build targets, and once for AVX-512
+//! (F, VL, DQ and BW), which a world takes where its CPU has it. A contact's update keeps some 40 values live,
+//! more than the baseline's 16 vector registers hold, so they spill onto the stack; AVX-512 has 32, and its
+//! instructions reach them for scalar arithmetic too (an AVX2 build, with 16, gained nothing). Both copies do
+//! the same IEEE operations on the same values in the same order (Rust neither fuses nor reorders them), so on
+//! one machine they give the same bits; only what the C library's `exp` and `tan` (in the smooth joints)
+//! return may differ from one CPU to another, and they are the same symbol in both copies.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-static WIDE_ALLOWED: AtomicBool = AtomicBool::new(true);
+use crate::error::{Error, Result};
 
-/// Whether the hot loops may take the AVX-512 copy where the CPU has it (the default); `false` keeps them on
-/// the baseline copy, which is how a benchmark or a test compares the two in one process.
+static WIDE_BY_DEFAULT: AtomicBool = AtomicBool::new(true);
+
+/// Whether worlds made from now on take the AVX-512 copy where the CPU has it (the default); `false` puts them
+/// on the baseline copy, as a benchmark does to compare the two in one process on worlds it does not make
+/// itself (a virtual test's). Does nothing where there is no AVX-512 copy.
 pub fn allow_wide_registers(allowed: bool) {
-    WIDE_ALLOWED.store(allowed, Ordering::Relaxed);
+    WIDE_BY_DEFAULT.store(allowed, Ordering::Relaxed);
 }
 
-/// Whether the hot loops run the AVX-512 copy.
-pub fn wide_registers() -> bool {
-    WIDE_ALLOWED.load(Ordering::Relaxed) && has_avx512()
+/// Which copy of the hot loops a world runs ([`crate::World::set_hot_copy`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HotCopy {
+    Baseline,
+    Avx512,
+}
+
+impl HotCopy {
+    /// What a new world runs: AVX-512 where the CPU has it, unless [`allow_wide_registers`] said no.
+    pub fn default_for_new_worlds() -> Self {
+        if WIDE_BY_DEFAULT.load(Ordering::Relaxed) && has_avx512() {
+            HotCopy::Avx512
+        } else {
+            HotCopy::Baseline
+        }
+    }
+
+    /// This copy, refused where the CPU cannot run it.
+    pub fn available(self) -> Result<Self> {
+        if self == HotCopy::Avx512 && !has_avx512() {
+            return Err(Error::invalid(
+                "hot_copy",
+                "this CPU has no AVX-512 (F, VL, DQ and BW)",
+            ));
+        }
+        Ok(self)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            HotCopy::Baseline => "baseline",
+            HotCopy::Avx512 => "avx512",
+        }
+    }
+
+    /// Runs `f` in this copy (in the baseline one where the CPU has no AVX-512). Only what is inlined into `f`
+    /// is compiled into the AVX-512 copy, so the closure and the loop it runs are `#[inline(always)]`, or the
+    /// compiler may call their baseline code instead.
+    #[inline(always)]
+    pub(crate) fn run<R>(self, f: impl FnOnce() -> R) -> R {
+        #[cfg(target_arch = "x86_64")]
+        if self == HotCopy::Avx512 && has_avx512() {
+            // SAFETY: the CPU has every feature `avx512` is compiled for, as `has_avx512` just found.
+            return unsafe { avx512(f) };
+        }
+        f()
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -31,19 +79,6 @@ fn has_avx512() -> bool {
 #[cfg(not(target_arch = "x86_64"))]
 fn has_avx512() -> bool {
     false
-}
-
-/// Runs `f`, compiled for AVX-512 where [`wide_registers`] says so. Only what is inlined into `f` is compiled
-/// into that copy: the closure and the loop it runs are `#[inline(always)]`, or the compiler may call the
-/// baseline copy of either.
-#[inline(always)]
-pub fn hot<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    if wide_registers() {
-        // SAFETY: the CPU has every feature `avx512` is compiled for; `wide_registers` checked them.
-        return unsafe { avx512(f) };
-    }
-    f()
 }
 
 #[cfg(target_arch = "x86_64")]

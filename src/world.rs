@@ -22,6 +22,7 @@ use crate::contact::{
     add_stiffness, add_wall_stiffness, ball_removed, critical_dt, gather, pair_pass, BallStiffness,
     BallSums, BallView, PairContacts, PairModel, SecondOut, Walk, WallContacts, GRAIN,
 };
+use crate::cpu::HotCopy;
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
 use crate::grid::{morton_order, near_pairs, pairs_by_ball};
 use crate::joint::{Joint, JointRule, Joints};
@@ -224,6 +225,9 @@ pub struct World<S: Space> {
     threads: usize,
     /// Shared with the calls running in it, so a panic inside one cannot take the pool away from the world.
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// Which copy of the hot loops the steps run: a property of the machine, like the threads, which a clone
+    /// keeps and a checkpoint does not save.
+    hot: HotCopy,
     /// A unit test's way to make a step panic after the walls have moved, as a bug would.
     #[cfg(test)]
     panic_in_step: bool,
@@ -257,6 +261,7 @@ impl<S: Space> Clone for World<S> {
             times: self.times,
             threads: 0,
             pool: None,
+            hot: self.hot,
             #[cfg(test)]
             panic_in_step: false,
         };
@@ -334,6 +339,7 @@ impl<S: Space> Persist for World<S> {
             times: StageTimes::default(),
             threads: 0,
             pool: None,
+            hot: HotCopy::default_for_new_worlds(),
             #[cfg(test)]
             panic_in_step: false,
         };
@@ -374,6 +380,7 @@ impl<S: Space> World<S> {
             times: StageTimes::default(),
             threads: 0,
             pool: None,
+            hot: HotCopy::default_for_new_worlds(),
             #[cfg(test)]
             panic_in_step: false,
         })
@@ -393,6 +400,17 @@ impl<S: Space> World<S> {
         };
         self.threads = threads;
         Ok(())
+    }
+
+    /// Runs the steps' hot loops in `copy`, refused where the CPU cannot run it (see [`crate::cpu`]); a new
+    /// world runs [`HotCopy::default_for_new_worlds`].
+    pub fn set_hot_copy(&mut self, copy: HotCopy) -> Result<()> {
+        self.hot = copy.available()?;
+        Ok(())
+    }
+
+    pub fn hot_copy(&self) -> HotCopy {
+        self.hot
     }
 
     // ---- scene building -------------------------------------------------------------------------------
@@ -1280,6 +1298,7 @@ impl<S: Space> World<S> {
             &self.settings,
             dt,
             &mut self.scratch,
+            self.hot,
         );
         if let Some(i) = motion.fault {
             return Err(self.ball_fault(step, i, "position or velocity is no longer finite"));
@@ -1345,10 +1364,17 @@ impl<S: Space> World<S> {
             status: bond_status,
             contact: &linear_model,
         };
-        let linear_deep = pair_pass(&view, linear, &linear_model, dt, &mut sums)
+        let linear_deep = pair_pass(&view, linear, &linear_model, dt, &mut sums, self.hot)
             .first()
             .map(|&(k, TooDeep { overlap })| (linear.pairs[k], overlap));
-        let bond_events = pair_pass(&view, &mut self.bonds.contacts, &bond_model, dt, &mut sums);
+        let bond_events = pair_pass(
+            &view,
+            &mut self.bonds.contacts,
+            &bond_model,
+            dt,
+            &mut sums,
+            self.hot,
+        );
         let (mut failures, mut bond_deep) = (vec![], None);
         for (k, event) in bond_events {
             match event {
@@ -1380,7 +1406,7 @@ impl<S: Space> World<S> {
             rest_positions: &self.joints.rest_positions,
             entry_closures: &self.joints.entry_closures,
         };
-        let joint_events = pair_pass(&view, joint_contacts, &joint_model, dt, &mut sums);
+        let joint_events = pair_pass(&view, joint_contacts, &joint_model, dt, &mut sums, self.hot);
         let mut joint_breaks = Vec::new();
         for (k, event) in joint_events {
             match event {
@@ -1664,6 +1690,7 @@ struct Motion {
 /// and moment sums start from zero here, where each ball's are in cache anyway. Runs in blocks of balls, each a
 /// plain loop over the block's slices, so that no array is bounds-checked ball by ball. With the divisions
 /// and the sign of [`BallStep`], this halved the stage against one ball at a time through rayon's iterator.
+/// Each block runs in the `hot` copy.
 fn law_of_motion<S: Space>(
     b: &Balls<S>,
     scale: &[f64],
@@ -1671,6 +1698,7 @@ fn law_of_motion<S: Space>(
     s: &Settings<S>,
     dt: f64,
     out: &mut Scratch<S>,
+    hot: HotCopy,
 ) -> Motion {
     let step = BallStep {
         b,
@@ -1689,7 +1717,7 @@ fn law_of_motion<S: Space>(
         .zip(out.moment.par_chunks_mut(GRAIN))
         .enumerate()
         .map(|(c, ((((x, v), w), f), m))| {
-            crate::cpu::hot(
+            hot.run(
                 #[inline(always)]
                 || step.block(c * GRAIN, x, v, w, f, m),
             )

@@ -107,7 +107,7 @@ struct Args {
     /// spaced between lattice layers, before the bonds go in (a pair across a joint is the joint's).
     #[arg(long, default_value_t = 0)]
     joints: usize,
-    /// Keep the hot loops on their baseline copy where the CPU has AVX-512 (rockdem::cpu).
+    /// Run the hot loops' baseline copy where the CPU has AVX-512 (rockdem::cpu; no effect elsewhere).
     #[arg(long)]
     baseline: bool,
 }
@@ -940,13 +940,10 @@ fn num(x: f64) -> String {
     }
 }
 
-/// Which copy of the kernel's hot loops ran (`rockdem::cpu`).
+/// Which copy of the kernel's hot loops the bench's worlds run (`rockdem::cpu`; all are made after `main`
+/// sets it).
 fn hot_copy() -> &'static str {
-    if rockdem::cpu::wide_registers() {
-        "avx512"
-    } else {
-        "baseline"
-    }
+    rockdem::cpu::HotCopy::default_for_new_worlds().name()
 }
 
 // ---- main -------------------------------------------------------------------------------------------------

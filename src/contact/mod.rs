@@ -17,6 +17,7 @@ pub mod smooth_joint;
 use rayon::prelude::*;
 
 use crate::ball::Balls;
+use crate::cpu::HotCopy;
 use crate::memory::held;
 use crate::space::{Space, Vector};
 use crate::timestep::{ball_critical_dt, inertia_scale, min_dt};
@@ -196,14 +197,15 @@ fn gather_block(balls: usize) -> usize {
 
 /// Runs `model` over every contact of `list`, ball by ball: each ball's own contacts (it is side 1) are
 /// updated together, their share of force and moment added to the ball's `sums` on the spot, the second
-/// ball's share written for the gather. Returns the events in contact order (so what is done with them does
-/// not depend on the thread count).
+/// ball's share written for the gather, each block in the `hot` copy. Returns the events in contact order (so
+/// what is done with them does not depend on the thread count).
 pub fn pair_pass<S: Space, M: PairModel<S>>(
     balls: &BallView<S>,
     list: &mut PairContacts<M::State, S>,
     model: &M,
     dt: f64,
     sums: &mut BallSums<S>,
+    hot: HotCopy,
 ) -> Vec<(usize, M::Event)> {
     if list.is_empty() {
         return Vec::new();
@@ -212,6 +214,7 @@ pub fn pair_pass<S: Space, M: PairModel<S>>(
         balls,
         model,
         dt,
+        hot,
         pairs: &list.pairs,
         cur: &list.state.cur,
         adjacency: &list.adjacency,
@@ -232,6 +235,7 @@ struct Pass<'a, S: Space, M: PairModel<S>> {
     balls: &'a BallView<'a, S>,
     model: &'a M,
     dt: f64,
+    hot: HotCopy,
     pairs: &'a [(u32, u32)],
     cur: &'a [M::State],
     adjacency: &'a Adjacency,
@@ -252,7 +256,10 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
     /// is left, so the parallel split allocates nothing; the events come back in contact order.
     fn run(&self, b: PassBlock<S, M::State>, blocks: usize) -> Vec<(usize, M::Event)> {
         if blocks <= 1 {
-            return self.block(b);
+            return self.hot.run(
+                #[inline(always)]
+                || self.block(b),
+            );
         }
         let half = blocks / 2;
         let split = b.first + half * BALL_BLOCK;
@@ -284,15 +291,8 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
         events
     }
 
-    fn block(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
-        crate::cpu::hot(
-            #[inline(always)]
-            || self.block_loop(b),
-        )
-    }
-
     #[inline(always)]
-    fn block_loop(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
+    fn block(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
         let start = self.adjacency.owned_from(b.first);
         // Past the block's last contact this works out the next block's first, unused; past the list, none.
         let ahead_of = |k: usize| {
