@@ -80,6 +80,9 @@ for s in s1 s2; do
     echo "| $s | $c | $a | $b | $rel |"
   done
 done
+hot=$("$bench" --scene s1 --input "$common/s1_settled.txt" --steps 1 --warmup 0 --json | grep -o '"hot_loops":"[a-z0-9]*"' | cut -d'"' -f4)
+echo
+echo "Ours ran the $hot copy of its hot loops (rockdem::cpu; the base commit's build has only the baseline one)."
 
 if [ "$tests" = 1 ]; then
   # Virtual tests: the same calibrate command on this build and on the base commit's.
