@@ -47,6 +47,7 @@ impl HotCopy {
         Ok(self)
     }
 
+    /// As a report prints it.
     pub fn name(self) -> &'static str {
         match self {
             HotCopy::Baseline => "baseline",

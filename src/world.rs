@@ -409,6 +409,7 @@ impl<S: Space> World<S> {
         Ok(())
     }
 
+    /// The copy of the hot loops this world's steps run.
     pub fn hot_copy(&self) -> HotCopy {
         self.hot
     }
