@@ -4,7 +4,8 @@
 //! instructions reach them for scalar arithmetic too (an AVX2 build, with 16, gained nothing). Both copies do
 //! the same IEEE operations on the same values in the same order (Rust neither fuses nor reorders them), so on
 //! one machine they give the same bits; only what the C library's `exp` and `tan` (in the smooth joints)
-//! return may differ from one CPU to another, and they are the same symbol in both copies.
+//! return may differ from one CPU to another, and they are the same symbol in both copies. Also here: the hint
+//! that asks the cache for a value ahead of its scattered read, which changes no result.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -86,4 +87,20 @@ fn has_avx512() -> bool {
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw")]
 unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
     f()
+}
+
+/// Asks the cache for `values[i]` (nothing where there is no prefetch instruction). Past the end, it asks for
+/// an address that holds none of them, which does no harm: a prefetch reads nothing and never faults.
+#[inline(always)]
+pub(crate) fn prefetch<T>(values: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: the address is only computed (wrapping, so never undefined) and handed to the hint, which does
+    // not read it.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            values.as_ptr().wrapping_add(i).cast(),
+        )
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (values, i);
 }

@@ -183,6 +183,15 @@ pub trait PairModel<S: Space>: Sync {
     ) -> Stiffness;
 }
 
+/// How many contacts ahead a pass asks the cache for the second ball's values, in a scene of at least
+/// [`PREFETCH_FROM_BALLS`]. The second ball of a contact lies anywhere in the ball arrays, which there outgrow
+/// a core's L2 cache, and an update is too long a chain of operations for the CPU to reach the next contacts'
+/// loads on its own, so without the hint each contact starts by waiting on them. Eight gave S1 and S2 more than
+/// four or sixteen; in a scene whose balls stay in cache the hints only cost (docs/performance.md, eleventh
+/// session).
+const PREFETCH_DISTANCE: usize = 8;
+const PREFETCH_FROM_BALLS: usize = 8192;
+
 /// Balls per parallel work item of a pass that runs ball by ball.
 const BALL_BLOCK: usize = GRAIN;
 
@@ -215,6 +224,7 @@ pub fn pair_pass<S: Space, M: PairModel<S>>(
         model,
         dt,
         hot,
+        prefetch: balls.radius.len() >= PREFETCH_FROM_BALLS,
         pairs: &list.pairs,
         cur: &list.state.cur,
         adjacency: &list.adjacency,
@@ -236,6 +246,7 @@ struct Pass<'a, S: Space, M: PairModel<S>> {
     model: &'a M,
     dt: f64,
     hot: HotCopy,
+    prefetch: bool,
     pairs: &'a [(u32, u32)],
     cur: &'a [M::State],
     adjacency: &'a Adjacency,
@@ -306,6 +317,11 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
             let i = b.first + d;
             for k in self.adjacency.owned(i) {
                 let pair = (i, self.pairs[k].1 as usize);
+                if self.prefetch {
+                    if let Some(&(_, j)) = self.pairs.get(k + PREFETCH_DISTANCE) {
+                        self.balls.prefetch(j as usize);
+                    }
+                }
                 let ahead = std::mem::replace(&mut next, ahead_of(k + 1));
                 let (s, o, event) =
                     self.model
@@ -825,6 +841,15 @@ impl<S: Space> BallView<'_, S> {
             relative_spin: self.spin[j] - self.spin[i],
             mean_spin: (self.spin[i] + self.spin[j]) * 0.5,
         }
+    }
+
+    /// Asks the cache for what every pair model reads of ball `i` (the mass only the dashpots read).
+    #[inline(always)]
+    pub fn prefetch(&self, i: usize) {
+        crate::cpu::prefetch(self.position, i);
+        crate::cpu::prefetch(self.velocity, i);
+        crate::cpu::prefetch(self.spin, i);
+        crate::cpu::prefetch(self.radius, i);
     }
 
     #[inline(always)]
