@@ -89,13 +89,14 @@ unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-/// Asks the cache for `values[i]` (nothing where there is no prefetch instruction). Past the end, it asks for
-/// an address that holds none of them, which does no harm: a prefetch reads nothing and never faults.
+/// Asks the cache for the line that holds the start of `values[i]` (nothing where there is no prefetch
+/// instruction). Past the end, it asks for an address that holds none of them, which does no harm: a prefetch
+/// reads nothing into the program and never faults.
 #[inline(always)]
 pub(crate) fn prefetch<T>(values: &[T], i: usize) {
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: the address is only computed (wrapping, so never undefined) and handed to the hint, which does
-    // not read it.
+    // SAFETY: `_mm_prefetch` needs SSE, which every x86-64 has; the address is only computed (wrapping, so
+    // never undefined) and handed to the hint, which does not read it.
     unsafe {
         std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
             values.as_ptr().wrapping_add(i).cast(),

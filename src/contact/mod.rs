@@ -184,12 +184,16 @@ pub trait PairModel<S: Space>: Sync {
 }
 
 /// How many contacts ahead a pass asks the cache for the second ball's values, in a scene of at least
-/// [`PREFETCH_FROM_BALLS`]. The second ball of a contact lies anywhere in the ball arrays, which there outgrow
-/// a core's L2 cache, and an update is too long a chain of operations for the CPU to reach the next contacts'
-/// loads on its own, so without the hint each contact starts by waiting on them. Eight gave S1 and S2 more than
-/// four or sixteen; in a scene whose balls stay in cache the hints only cost (docs/performance.md, eleventh
-/// session).
+/// [`PREFETCH_FROM_BALLS`]. The second ball of a contact lies anywhere in the ball arrays, and an update is too
+/// long a chain of operations for the CPU to reach the next contacts' loads on its own, so without the hint
+/// each contact of a large scene starts by waiting on them. Eight gave S1 and S2 more than four or sixteen
+/// (docs/performance.md, eleventh session).
 const PREFETCH_DISTANCE: usize = 8;
+
+/// The smallest scene whose passes give the hints. Where the balls stay in cache the hints only cost: 10% of
+/// the 2D genesis's force pass at 300 balls, about 15% of the 3D one's at 4,832. S2 (10,000 balls) and S1
+/// (20,000) gain; between 4,832 and 10,000 the gate is not tuned, and it counts balls, not the bytes a pass
+/// reads of them (fewer in 2D).
 const PREFETCH_FROM_BALLS: usize = 8192;
 
 /// Balls per parallel work item of a pass that runs ball by ball.

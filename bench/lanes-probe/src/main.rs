@@ -3,12 +3,14 @@
 //! events) runs eight bonds to an AVX-512 register than one at a time, and whether it keeps the bits.
 //!
 //! One generic source ([`bonded`]) runs on `f64` (branching where the kernel branches) and on [`L`], eight lanes
-//! (both sides of each branch worked out, the lane's one kept). Three passes over the same bonds of a jittered
-//! cubic packing of about 10,000 balls: scalar; lanes whose inputs are fetched bond by bond from the kernel's
-//! layout (a bond's state and geometry together); lanes over states and geometry stored eight bonds a block,
-//! one array a field (structure of arrays within a block). Each pass adds the first ball's share to its sums in
-//! bond order, as the kernel's does, and writes the states and the second ball's share. It prints whether the
-//! lanes give the scalar pass's states to the bit and the nanoseconds a bond of each pass, five rounds.
+//! (both sides of each branch worked out and each lane's kept, but for the contact's law, skipped where no lane
+//! touches). Three passes over the same bonds of a jittered cubic packing of about 10,000 balls, the carried
+//! loads in their contact planes as a run leaves them, the passes' order alternating from round to round:
+//! scalar; lanes whose inputs are fetched bond by bond from the kernel's layout (a bond's state and geometry
+//! together); lanes over states and geometry stored eight bonds a block, one array a field. Each pass adds the
+//! first ball's share to its sums in bond order, as the kernel's does, and writes the states and the second
+//! ball's share. It prints how many contacts slide, whether the lanes give the scalar pass's states, outputs and
+//! sums to the bit, and the nanoseconds a bond of each pass, five rounds.
 //!
 //! `RUSTFLAGS="-C target-feature=+avx512f,+avx512vl,+avx512dq,+avx512bw" cargo run --release` (docs/performance.md,
 //! eleventh session).
@@ -125,7 +127,8 @@ impl Neg for L {
     type Output = L;
     #[inline(always)]
     fn neg(self) -> L {
-        L::w(unsafe { _mm512_sub_pd(_mm512_setzero_pd(), self.m()) })
+        // The sign bit flipped, as `-x` does for an f64 (`0 - x` would differ at zero).
+        L::w(unsafe { _mm512_xor_pd(self.m(), _mm512_set1_pd(-0.0)) })
     }
 }
 impl Real for L {
@@ -394,9 +397,48 @@ fn data() -> Data {
     }
     // Whole blocks of eight, so that every pass runs the same bonds.
     pairs.truncate(pairs.len() / 8 * 8);
+    // Loads as a run leaves them: the carried vectors in the contact plane (so that their carry takes the
+    // series, as in the kernel), a touching contact's shear force at 0.3-1.1 of its friction limit (so
+    // that an eighth of them slide), an apart one's none.
     let st = pairs
         .iter()
-        .map(|_| std::array::from_fn(|_| rnd(&mut s) * 1e-3))
+        .map(|&(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            let d: [f64; 3] = std::array::from_fn(|k| p[j][k] - p[i][k]);
+            let dist = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let n = d.map(|x| x / dist);
+            let mut in_plane = |scale: f64| {
+                let f: [f64; 3] = std::array::from_fn(|_| rnd(&mut s) * scale);
+                let fn_: f64 = (0..3).map(|k| f[k] * n[k]).sum();
+                let f: [f64; 3] = std::array::from_fn(|k| f[k] - n[k] * fn_);
+                (f, f.iter().map(|x| x * x).sum::<f64>().sqrt())
+            };
+            let (fs, _) = in_plane(1e-3);
+            let (mb, _) = in_plane(1e-6);
+            let overlap = r[i] + r[j] - dist;
+            let (cs, len) = in_plane(1.0);
+            let cs = if overlap > 0.0 {
+                let rmin = r[i].min(r[j]);
+                let limit = MU * EC * std::f64::consts::PI * rmin * rmin / (r[i] + r[j]) * overlap;
+                let scale = limit * (0.7 + 0.8 * rnd(&mut s)) / len;
+                cs.map(|x| x * scale)
+            } else {
+                [0.0; 3]
+            };
+            [
+                rnd(&mut s) * 1e-3,
+                fs[0],
+                fs[1],
+                fs[2],
+                rnd(&mut s) * 1e-6,
+                mb[0],
+                mb[1],
+                mb[2],
+                cs[0],
+                cs[1],
+                cs[2],
+            ]
+        })
         .collect();
     let geo = pairs
         .iter()
@@ -573,7 +615,13 @@ fn soa_pass(
     failed
 }
 fn main() {
-    if !(is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq")) {
+    let features = [
+        is_x86_feature_detected!("avx512f"),
+        is_x86_feature_detected!("avx512vl"),
+        is_x86_feature_detected!("avx512dq"),
+        is_x86_feature_detected!("avx512bw"),
+    ];
+    if features.contains(&false) {
         eprintln!("this CPU has no AVX-512; the probe measures nothing here");
         return;
     }
@@ -604,6 +652,21 @@ fn main() {
     let mut sm2 = sm.clone();
     scalar_pass(&d, &mut st, &mut out, &mut sf, &mut sm);
     lane_pass(&d, &mut st2, &mut out2, &mut sf2, &mut sm2);
+    let sliding = (0..np)
+        .filter(|&k| {
+            let (i, j) = (d.pairs[k].0 as usize, d.pairs[k].1 as usize);
+            let dist = (0..3)
+                .map(|c| (d.p[j][c] - d.p[i][c]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let rmin = d.r[i].min(d.r[j]);
+            let limit = MU * EC * std::f64::consts::PI * rmin * rmin / (d.r[i] + d.r[j])
+                * (d.r[i] + d.r[j] - dist);
+            let len = (8..11).map(|c| st[k][c] * st[k][c]).sum::<f64>().sqrt();
+            limit > 0.0 && (len - limit).abs() <= 1e-12 * limit
+        })
+        .count();
+    println!("sliding after the first pass {sliding}");
     let same = (0..n8).all(|k| st[k] == st2[k] && out[k] == out2[k]);
     println!("states and outputs bitwise equal over {n8} bonds: {same}");
     let nblk = n8 / 8;
@@ -635,15 +698,22 @@ fn main() {
         )
     };
     for round in 0..5 {
-        let (ts, f1) = time(np, &mut || {
-            scalar_pass(&d, &mut st, &mut out, &mut sf, &mut sm)
-        });
-        let (tl, f2) = time(n8, &mut || {
-            lane_pass(&d, &mut st2, &mut out2, &mut sf2, &mut sm2)
-        });
-        let (t3, f3) = time(n8, &mut || {
-            soa_pass(&d, &sst, &sgeo, &mut nst3, &mut out3, &mut sf3, &mut sm3)
-        });
+        // The order alternates from round to round, so that none of the three always runs first.
+        let mut t = [(0.0, 0); 3];
+        for pass in if round % 2 == 0 { [0, 1, 2] } else { [2, 1, 0] } {
+            t[pass] = match pass {
+                0 => time(np, &mut || {
+                    scalar_pass(&d, &mut st, &mut out, &mut sf, &mut sm)
+                }),
+                1 => time(n8, &mut || {
+                    lane_pass(&d, &mut st2, &mut out2, &mut sf2, &mut sm2)
+                }),
+                _ => time(n8, &mut || {
+                    soa_pass(&d, &sst, &sgeo, &mut nst3, &mut out3, &mut sf3, &mut sm3)
+                }),
+            };
+        }
+        let [(ts, f1), (tl, f2), (t3, f3)] = t;
         println!(
             "round {round}: ns a bond: scalar {ts:.1}, lanes {tl:.1}, blocked lanes {t3:.1}; scalar over lanes {:.2}, over blocked {:.2} (failed {f1} {f2} {f3})",
             ts / tl,
