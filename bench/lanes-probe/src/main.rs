@@ -364,6 +364,18 @@ fn rnd(s: &mut u64) -> f64 {
     *s ^= *s << 17;
     (*s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
 }
+/// The vector from ball `i`'s centre to ball `j`'s, and its length.
+fn centres(p: &[[f64; 3]], i: usize, j: usize) -> ([f64; 3], f64) {
+    let d: [f64; 3] = std::array::from_fn(|k| p[j][k] - p[i][k]);
+    (d, d.iter().map(|x| x * x).sum::<f64>().sqrt())
+}
+
+/// The friction limit of the linear contact of balls `i`, `j` at distance `dist` (negative where apart).
+fn friction_limit(r: &[f64], i: usize, j: usize, dist: f64) -> f64 {
+    let rmin = r[i].min(r[j]);
+    MU * EC * std::f64::consts::PI * rmin * rmin / (r[i] + r[j]) * (r[i] + r[j] - dist)
+}
+
 fn data() -> Data {
     let mut s = 88172645463325252u64;
     let (mut p, mut v, mut w, mut r) = (vec![], vec![], vec![], vec![]);
@@ -386,11 +398,7 @@ fn data() -> Data {
     let nb = p.len();
     for i in 0..nb {
         for j in i + 1..(i + 600).min(nb) {
-            let d: f64 = (0..3)
-                .map(|k| (p[j][k] - p[i][k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            if d < 1.2 * (r[i] + r[j]) {
+            if centres(&p, i, j).1 < 1.2 * (r[i] + r[j]) {
                 pairs.push((i as u32, j as u32));
             }
         }
@@ -404,8 +412,7 @@ fn data() -> Data {
         .iter()
         .map(|&(i, j)| {
             let (i, j) = (i as usize, j as usize);
-            let d: [f64; 3] = std::array::from_fn(|k| p[j][k] - p[i][k]);
-            let dist = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let (d, dist) = centres(&p, i, j);
             let n = d.map(|x| x / dist);
             let mut in_plane = |scale: f64| {
                 let f: [f64; 3] = std::array::from_fn(|_| rnd(&mut s) * scale);
@@ -415,11 +422,9 @@ fn data() -> Data {
             };
             let (fs, _) = in_plane(1e-3);
             let (mb, _) = in_plane(1e-6);
-            let overlap = r[i] + r[j] - dist;
             let (cs, len) = in_plane(1.0);
-            let cs = if overlap > 0.0 {
-                let rmin = r[i].min(r[j]);
-                let limit = MU * EC * std::f64::consts::PI * rmin * rmin / (r[i] + r[j]) * overlap;
+            let limit = friction_limit(&r, i, j, dist);
+            let cs = if limit > 0.0 {
                 let scale = limit * (0.7 + 0.8 * rnd(&mut s)) / len;
                 cs.map(|x| x * scale)
             } else {
@@ -454,18 +459,42 @@ fn data() -> Data {
         geo,
     }
 }
+/// Each ball's force and moment sums, to which a pass adds the first ball's share of each bond.
+#[derive(Clone, PartialEq)]
+struct Sums {
+    force: Vec<[f64; 3]>,
+    moment: Vec<[f64; 3]>,
+}
+
+impl Sums {
+    fn new(balls: usize) -> Self {
+        Sums {
+            force: vec![[0.0; 3]; balls],
+            moment: vec![[0.0; 3]; balls],
+        }
+    }
+
+    /// Ball `i`'s share of a bond whose force on ball 2 is `f` and whose moment on ball 1 is `m1`.
+    #[inline(always)]
+    fn add(&mut self, i: usize, f: [f64; 3], m1: [f64; 3]) {
+        let (sf, sm) = (&mut self.force[i], &mut self.moment[i]);
+        *sf = [sf[0] - f[0], sf[1] - f[1], sf[2] - f[2]];
+        *sm = [sm[0] + m1[0], sm[1] + m1[1], sm[2] + m1[2]];
+    }
+}
+
+/// Fields `k0..k0 + 8` of `rows`, one lane a row.
+#[inline(always)]
+fn lanes_of<const N: usize>(rows: &[[f64; N]], k0: usize) -> [L; N] {
+    std::array::from_fn(|c| L::from(std::array::from_fn(|l| rows[k0 + l][c])))
+}
+
 #[inline(always)]
 fn v1(a: &[f64; 3]) -> V<f64> {
     V(a[0], a[1], a[2])
 }
 #[inline(never)]
-fn scalar_pass(
-    d: &Data,
-    nst: &mut [[f64; 11]],
-    out: &mut [[f64; 6]],
-    sf: &mut [[f64; 3]],
-    sm: &mut [[f64; 3]],
-) -> usize {
+fn scalar_pass(d: &Data, nst: &mut [[f64; 11]], out: &mut [[f64; 6]], sums: &mut Sums) -> usize {
     let mut failed = 0;
     for (k, &(i, j)) in d.pairs.iter().enumerate() {
         let (i, j) = (i as usize, j as usize);
@@ -480,8 +509,7 @@ fn scalar_pass(
         let o = bonded(&x);
         failed += o.failed as usize;
         (nst[k], out[k]) = fields(&o);
-        sf[i] = [sf[i][0] - o.f.0, sf[i][1] - o.f.1, sf[i][2] - o.f.2];
-        sm[i] = [sm[i][0] + o.m1.0, sm[i][1] + o.m1.1, sm[i][2] + o.m1.2];
+        sums.add(i, [o.f.0, o.f.1, o.f.2], [o.m1.0, o.m1.1, o.m1.2]);
     }
     failed
 }
@@ -548,48 +576,31 @@ fn fields<T: Real>(o: &Out<T>) -> ([T; 11], [T; 6]) {
 
 /// Adds lane by lane, in bond order, each first ball's share; returns how many lanes' bonds failed.
 #[inline(always)]
-fn add_first_shares(
-    o: &Out<L>,
-    ii: &[usize; 8],
-    sf: &mut [[f64; 3]],
-    sm: &mut [[f64; 3]],
-) -> usize {
+fn add_first_shares(o: &Out<L>, ii: &[usize; 8], sums: &mut Sums) -> usize {
     for (l, &i) in ii.iter().enumerate() {
-        sf[i] = [
-            sf[i][0] - o.f.0.lane(l),
-            sf[i][1] - o.f.1.lane(l),
-            sf[i][2] - o.f.2.lane(l),
-        ];
-        sm[i] = [
-            sm[i][0] + o.m1.0.lane(l),
-            sm[i][1] + o.m1.1.lane(l),
-            sm[i][2] + o.m1.2.lane(l),
-        ];
+        let (f, m1) = (o.f, o.m1);
+        sums.add(
+            i,
+            [f.0, f.1, f.2].map(|v| v.lane(l)),
+            [m1.0, m1.1, m1.2].map(|v| v.lane(l)),
+        );
     }
     o.failed.count_ones() as usize
 }
 
 /// Lanes over the kernel's layout: each lane's state and geometry fetched from its bond's record.
 #[inline(never)]
-fn lane_pass(
-    d: &Data,
-    nst: &mut [[f64; 11]],
-    out: &mut [[f64; 6]],
-    sf: &mut [[f64; 3]],
-    sm: &mut [[f64; 3]],
-) -> usize {
+fn lane_pass(d: &Data, nst: &mut [[f64; 11]], out: &mut [[f64; 6]], sums: &mut Sums) -> usize {
     let mut failed = 0;
     for k0 in (0..d.pairs.len()).step_by(8) {
-        let st = std::array::from_fn(|c| L::from(std::array::from_fn(|l| d.st[k0 + l][c])));
-        let geo = std::array::from_fn(|c| L::from(std::array::from_fn(|l| d.geo[k0 + l][c])));
-        let (ii, x) = lane_input(d, k0, st, geo);
+        let (ii, x) = lane_input(d, k0, lanes_of(&d.st, k0), lanes_of(&d.geo, k0));
         let o = bonded(&x);
         let (state, share) = fields(&o);
         for l in 0..8 {
             nst[k0 + l] = state.map(|v| v.lane(l));
             out[k0 + l] = share.map(|v| v.lane(l));
         }
-        failed += add_first_shares(&o, &ii, sf, sm);
+        failed += add_first_shares(&o, &ii, sums);
     }
     failed
 }
@@ -602,15 +613,14 @@ fn soa_pass(
     sgeo: &[[L; 5]],
     nst: &mut [[L; 11]],
     out: &mut [[L; 6]],
-    sf: &mut [[f64; 3]],
-    sm: &mut [[f64; 3]],
+    sums: &mut Sums,
 ) -> usize {
     let mut failed = 0;
     for (b, (&st, &geo)) in sst.iter().zip(sgeo).enumerate() {
         let (ii, x) = lane_input(d, b * 8, st, geo);
         let o = bonded(&x);
         (nst[b], out[b]) = fields(&o);
-        failed += add_first_shares(&o, &ii, sf, sm);
+        failed += add_first_shares(&o, &ii, sums);
     }
     failed
 }
@@ -632,85 +642,58 @@ fn main() {
         .pairs
         .iter()
         .filter(|&&(i, j)| {
-            let (i, j) = (i as usize, j as usize);
-            (0..3)
-                .map(|k| (d.p[j][k] - d.p[i][k]).powi(2))
-                .sum::<f64>()
-                .sqrt()
-                < d.r[i] + d.r[j]
+            friction_limit(
+                &d.r,
+                i as usize,
+                j as usize,
+                centres(&d.p, i as usize, j as usize).1,
+            ) > 0.0
         })
         .count();
     println!("balls {nb} bonds {np} touching {touching}");
-    let n8 = np / 8 * 8;
-    let mut st = vec![[0.0; 11]; np];
-    let mut out = vec![[0.0; 6]; np];
-    let mut sf = vec![[0.0; 3]; nb];
-    let mut sm = vec![[0.0; 3]; nb];
-    let mut st2 = st.clone();
-    let mut out2 = out.clone();
-    let mut sf2 = sf.clone();
-    let mut sm2 = sm.clone();
-    scalar_pass(&d, &mut st, &mut out, &mut sf, &mut sm);
-    lane_pass(&d, &mut st2, &mut out2, &mut sf2, &mut sm2);
+    let (mut st, mut out, mut sums) = (vec![[0.0; 11]; np], vec![[0.0; 6]; np], Sums::new(nb));
+    let (mut st2, mut out2, mut sums2) = (st.clone(), out.clone(), sums.clone());
+    scalar_pass(&d, &mut st, &mut out, &mut sums);
+    lane_pass(&d, &mut st2, &mut out2, &mut sums2);
     let sliding = (0..np)
         .filter(|&k| {
             let (i, j) = (d.pairs[k].0 as usize, d.pairs[k].1 as usize);
-            let dist = (0..3)
-                .map(|c| (d.p[j][c] - d.p[i][c]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            let rmin = d.r[i].min(d.r[j]);
-            let limit = MU * EC * std::f64::consts::PI * rmin * rmin / (d.r[i] + d.r[j])
-                * (d.r[i] + d.r[j] - dist);
+            let limit = friction_limit(&d.r, i, j, centres(&d.p, i, j).1);
             let len = (8..11).map(|c| st[k][c] * st[k][c]).sum::<f64>().sqrt();
             limit > 0.0 && (len - limit).abs() <= 1e-12 * limit
         })
         .count();
     println!("sliding after the first pass {sliding}");
-    let same = (0..n8).all(|k| st[k] == st2[k] && out[k] == out2[k]);
-    println!("states and outputs bitwise equal over {n8} bonds: {same}");
-    let nblk = n8 / 8;
-    let sst: Vec<[L; 11]> = (0..nblk)
-        .map(|b| std::array::from_fn(|c| L::from(std::array::from_fn(|l| d.st[b * 8 + l][c]))))
-        .collect();
-    let sgeo: Vec<[L; 5]> = (0..nblk)
-        .map(|b| std::array::from_fn(|c| L::from(std::array::from_fn(|l| d.geo[b * 8 + l][c]))))
-        .collect();
-    let mut nst3 = sst.clone();
-    let mut out3 = vec![[L::default(); 6]; nblk];
-    let mut sf3 = vec![[0.0; 3]; nb];
-    let mut sm3 = vec![[0.0; 3]; nb];
-    soa_pass(&d, &sst, &sgeo, &mut nst3, &mut out3, &mut sf3, &mut sm3);
-    let same3 = (0..n8).all(|k| {
+    let same = st == st2 && out == out2;
+    println!("states and outputs bitwise equal over {np} bonds: {same}");
+    let blocks = np / 8;
+    let sst: Vec<[L; 11]> = (0..blocks).map(|b| lanes_of(&d.st, b * 8)).collect();
+    let sgeo: Vec<[L; 5]> = (0..blocks).map(|b| lanes_of(&d.geo, b * 8)).collect();
+    let (mut nst3, mut out3, mut sums3) =
+        (sst.clone(), vec![[L::default(); 6]; blocks], Sums::new(nb));
+    soa_pass(&d, &sst, &sgeo, &mut nst3, &mut out3, &mut sums3);
+    let same3 = (0..np).all(|k| {
         (0..11).all(|c| nst3[k / 8][c].lane(k % 8) == st[k][c])
             && (0..6).all(|c| out3[k / 8][c].lane(k % 8) == out[k][c])
     });
-    let sums = |a: &[[f64; 3]], b: &[[f64; 3]]| a.iter().zip(b).all(|(x, y)| x == y);
-    println!("blocked lanes' states and outputs bitwise equal: {same3}; lanes' first-ball sums equal: {}",
-        sums(&sf, &sf2) && sums(&sm, &sm2) && sums(&sf, &sf3) && sums(&sm, &sm3));
+    println!(
+        "blocked lanes' states and outputs bitwise equal: {same3}; lanes' first-ball sums equal: {}",
+        sums == sums2 && sums == sums3
+    );
     // Nanoseconds a bond of `reps` passes of `pass`, and how many bonds failed.
-    let time = |bonds: usize, pass: &mut dyn FnMut() -> usize| {
+    let time = |pass: &mut dyn FnMut() -> usize| {
         let (reps, t) = (100, Instant::now());
         let failed: usize = (0..reps).map(|_| pass()).sum();
-        (
-            t.elapsed().as_secs_f64() / (reps * bonds) as f64 * 1e9,
-            failed,
-        )
+        (t.elapsed().as_secs_f64() / (reps * np) as f64 * 1e9, failed)
     };
     for round in 0..5 {
         // The order alternates from round to round, so that none of the three always runs first.
         let mut t = [(0.0, 0); 3];
         for pass in if round % 2 == 0 { [0, 1, 2] } else { [2, 1, 0] } {
             t[pass] = match pass {
-                0 => time(np, &mut || {
-                    scalar_pass(&d, &mut st, &mut out, &mut sf, &mut sm)
-                }),
-                1 => time(n8, &mut || {
-                    lane_pass(&d, &mut st2, &mut out2, &mut sf2, &mut sm2)
-                }),
-                _ => time(n8, &mut || {
-                    soa_pass(&d, &sst, &sgeo, &mut nst3, &mut out3, &mut sf3, &mut sm3)
-                }),
+                0 => time(&mut || scalar_pass(&d, &mut st, &mut out, &mut sums)),
+                1 => time(&mut || lane_pass(&d, &mut st2, &mut out2, &mut sums2)),
+                _ => time(&mut || soa_pass(&d, &sst, &sgeo, &mut nst3, &mut out3, &mut sums3)),
             };
         }
         let [(ts, f1), (tl, f2), (t3, f3)] = t;
