@@ -89,6 +89,18 @@ unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// Runs `f` in a function of its own in the AVX-512 copy, so that its registers are allocated apart from the
+/// code around it.
+///
+/// # Safety
+/// The CPU has AVX-512 F, VL, DQ and BW: the caller runs in the AVX-512 copy.
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw")]
+pub(crate) unsafe fn avx512_apart<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 /// Asks the cache for the line that holds the start of `values[i]` (nothing where there is no prefetch
 /// instruction). Past the end, it asks for an address that holds none of them, which does no harm: a prefetch
 /// reads nothing into the program and never faults.

@@ -31,6 +31,7 @@ pub mod genesis;
 pub mod grid;
 pub mod joint;
 pub mod lab;
+pub mod lanes;
 pub mod memory;
 pub mod micro;
 pub mod rng;

@@ -2,12 +2,17 @@
 //! one source and no hot loop branches on the dimension.
 
 use std::fmt::Debug;
+use std::marker::PhantomData;
 
 use crate::checkpoint::{persist, Persist, Reader};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::Rows;
+use crate::lanes::{Blend, Real};
 use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
-/// A small fixed-size vector of reals: positions and forces, and also angular quantities (a scalar in 2D).
-pub trait Vector:
+/// A small fixed-size vector of reals: positions and forces, and also angular quantities (a scalar in 2D). Its
+/// reals are `f64`s, or eight lanes of them where a law runs eight contacts at once ([`crate::lanes`]).
+pub trait Vector<R: Real = f64>:
     Copy
     + Debug
     + Default
@@ -18,109 +23,122 @@ pub trait Vector:
     + Add<Output = Self>
     + Sub<Output = Self>
     + Neg<Output = Self>
-    + Mul<f64, Output = Self>
+    + Mul<R, Output = Self>
     + AddAssign
     + SubAssign
-    + Persist
+    + Blend<R>
 {
     const LEN: usize;
-    fn get(&self, k: usize) -> f64;
-    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
-    fn dot(self, other: Self) -> f64;
+    fn get(&self, k: usize) -> R;
+    fn from_fn(f: impl FnMut(usize) -> R) -> Self;
+    fn dot(self, other: Self) -> R;
 
+    #[inline(always)]
     fn zero() -> Self {
         Self::default()
     }
-    fn norm2(self) -> f64 {
+    #[inline(always)]
+    fn norm2(self) -> R {
         self.dot(self)
     }
-    fn norm(self) -> f64 {
+    #[inline(always)]
+    fn norm(self) -> R {
         self.norm2().sqrt()
     }
     fn is_finite(self) -> bool {
         (0..Self::LEN).all(|k| self.get(k).is_finite())
     }
-    fn zip_map(self, other: Self, mut f: impl FnMut(f64, f64) -> f64) -> Self {
+    fn zip_map(self, other: Self, mut f: impl FnMut(R, R) -> R) -> Self {
         Self::from_fn(|k| f(self.get(k), other.get(k)))
     }
-    fn max_abs(self) -> f64 {
-        (0..Self::LEN).fold(0.0, |m, k| m.max(self.get(k).abs()))
+    fn max_abs(self) -> R {
+        (0..Self::LEN).fold(R::zero(), |m, k| m.max(self.get(k).abs()))
     }
 }
 
-impl Vector for f64 {
+/// A real is a vector of one: the angular quantities of 2D.
+impl<R: Real> Vector<R> for R {
     const LEN: usize = 1;
-    fn get(&self, _k: usize) -> f64 {
+    #[inline(always)]
+    fn get(&self, _k: usize) -> R {
         *self
     }
-    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> R) -> Self {
         f(0)
     }
-    fn dot(self, other: Self) -> f64 {
+    #[inline(always)]
+    fn dot(self, other: Self) -> R {
         self * other
     }
 }
 
+// The components are spelled out rather than mapped over: an array's `map` and `from_fn` are not always inlined,
+// and a lane register's operations must be, into the AVX-512 copy that runs them.
 macro_rules! fixed_vector {
-    ($name:ident, $n:literal) => {
+    ($name:ident, $n:literal, [$($k:literal),*]) => {
         #[derive(Clone, Copy, Debug, Default, PartialEq)]
         #[repr(C)]
-        pub struct $name(pub [f64; $n]);
+        pub struct $name<R = f64>(pub [R; $n]);
 
-        impl Vector for $name {
+        impl<R: Real> Vector<R> for $name<R> {
             const LEN: usize = $n;
             #[inline(always)]
-            fn get(&self, k: usize) -> f64 {
+            fn get(&self, k: usize) -> R {
                 self.0[k]
             }
             #[inline(always)]
-            fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
-                $name(std::array::from_fn(f))
+            fn from_fn(mut f: impl FnMut(usize) -> R) -> Self {
+                $name([$(f($k)),*])
             }
             #[inline(always)]
-            fn dot(self, o: Self) -> f64 {
-                let mut s = 0.0;
-                for k in 0..$n {
-                    s += self.0[k] * o.0[k];
-                }
+            fn dot(self, o: Self) -> R {
+                let mut s = R::zero();
+                $(s += self.0[$k] * o.0[$k];)*
                 s
             }
         }
-        impl Add for $name {
+        impl<R: Real> Blend<R> for $name<R> {
+            #[inline(always)]
+            fn blend(m: R::Mask, a: Self, b: Self) -> Self {
+                $name([$(R::select(m, a.0[$k], b.0[$k])),*])
+            }
+        }
+        impl<R: Real> Add for $name<R> {
             type Output = Self;
             #[inline(always)]
             fn add(self, o: Self) -> Self {
-                $name(std::array::from_fn(|k| self.0[k] + o.0[k]))
+                $name([$(self.0[$k] + o.0[$k]),*])
             }
         }
-        impl Sub for $name {
+        impl<R: Real> Sub for $name<R> {
             type Output = Self;
             #[inline(always)]
             fn sub(self, o: Self) -> Self {
-                $name(std::array::from_fn(|k| self.0[k] - o.0[k]))
+                $name([$(self.0[$k] - o.0[$k]),*])
             }
         }
-        impl Neg for $name {
+        impl<R: Real> Neg for $name<R> {
             type Output = Self;
             #[inline(always)]
             fn neg(self) -> Self {
-                $name(self.0.map(|x| -x))
+                $name([$(-self.0[$k]),*])
             }
         }
-        impl Mul<f64> for $name {
+        impl<R: Real> Mul<R> for $name<R> {
             type Output = Self;
             #[inline(always)]
-            fn mul(self, s: f64) -> Self {
-                $name(self.0.map(|x| x * s))
+            fn mul(self, s: R) -> Self {
+                $name([$(self.0[$k] * s),*])
             }
         }
-        impl AddAssign for $name {
+        impl<R: Real> AddAssign for $name<R> {
             #[inline(always)]
             fn add_assign(&mut self, o: Self) {
                 *self = *self + o;
             }
         }
-        impl SubAssign for $name {
+        impl<R: Real> SubAssign for $name<R> {
             #[inline(always)]
             fn sub_assign(&mut self, o: Self) {
                 *self = *self - o;
@@ -129,32 +147,33 @@ macro_rules! fixed_vector {
     };
 }
 
-fixed_vector!(Vec2, 2);
-fixed_vector!(Vec3, 3);
+fixed_vector!(Vec2, 2, [0, 1]);
+fixed_vector!(Vec3, 3, [0, 1, 2]);
 
 /// Geometric properties of a parallel bond's cross-section (P&C 2004, eq. 9).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Section {
-    pub area: f64,
-    pub inertia: f64,
+pub struct Section<R = f64> {
+    pub area: R,
+    pub inertia: R,
     /// Polar moment; zero in 2D, where a bond carries no twist.
-    pub polar: f64,
+    pub polar: R,
 }
 
-/// 2D (disks of unit thickness, scalar rotation about z) or 3D (spheres, vector rotation).
-pub trait Space: Copy + Debug + Default + Send + Sync + 'static {
-    type V: Vector;
-    type A: Vector;
-    const DIM: usize;
+/// The vectors of a space and the products between them, over the reals `R` of one contact or of eight side
+/// by side: what the contact laws are written over ([`Space`] is its `f64` form).
+pub trait Arith: Copy + Debug + Default + PartialEq + Send + Sync + 'static {
+    type R: Real;
+    type V: Vector<Self::R>;
+    type A: Vector<Self::R>;
 
     /// `a x b`: a moment from a lever arm and a force.
     fn cross(a: Self::V, b: Self::V) -> Self::A;
     /// `w x r`: the velocity of a point at `r` on a body spinning at `w`.
     fn spin_cross(w: Self::A, r: Self::V) -> Self::V;
     /// The component of an angular quantity about the axis `n` (the twist); always zero in 2D.
-    fn twist_scalar(w: Self::A, n: Self::V) -> f64;
+    fn twist_scalar(w: Self::A, n: Self::V) -> Self::R;
     /// The angular quantity `t n` about the axis `n`; always zero in 2D.
-    fn about_axis(t: f64, n: Self::V) -> Self::A;
+    fn about_axis(t: Self::R, n: Self::V) -> Self::A;
     /// The part of an angular quantity about the axis `n`.
     #[inline(always)]
     fn twist(w: Self::A, n: Self::V) -> Self::A {
@@ -163,70 +182,148 @@ pub trait Space: Copy + Debug + Default + Send + Sync + 'static {
     /// An angular quantity in the contact plane (a bond's bending moment) carried into the plane of normal `n`
     /// as [`project_shear`] carries a force; a 2D one, about the axis out of the plane, stays as it is.
     fn project_angular(a: Self::A, n: Self::V, spin_dt: Self::A) -> Self::A;
+    /// Contact area used by the deformability method: `2 r t` in 2D (t = 1), `pi r^2` in 3D.
+    fn contact_area(r: Self::R) -> Self::R;
+    fn bond_section(rbar: Self::R) -> Section<Self::R>;
+}
+
+/// 2D (disks of unit thickness, scalar rotation about z) or 3D (spheres, vector rotation). Only [`D2`] and
+/// [`D3`] are spaces: the lanes' records ([`Lanes`]) rest on their layouts.
+pub trait Space: Arith<R = f64, V: Persist, A: Persist> + Lanes + sealed::Sealed {
+    const DIM: usize;
 
     fn ball_volume(radius: f64) -> f64;
     fn ball_inertia(mass: f64, radius: f64) -> f64;
-    /// Contact area used by the deformability method: `2 r t` in 2D (t = 1), `pi r^2` in 3D.
-    fn contact_area(r: f64) -> f64;
-    fn bond_section(rbar: f64) -> Section;
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct D2;
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct D3;
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for super::D2 {}
+    impl Sealed for super::D3 {}
+}
 
-impl Space for D2 {
-    type V = Vec2;
-    type A = f64;
-    const DIM: usize = 2;
+/// The same space over eight contacts at once, in the AVX-512 copy of the hot loops: its vectors are the
+/// space's with a lane register for each `f64`.
+#[cfg(target_arch = "x86_64")]
+pub trait Lanes:
+    Arith<
+    R = f64,
+    V: Rows<Wide: Vector<crate::lanes::F64x8>>,
+    A: Rows<Wide: Vector<crate::lanes::F64x8>>,
+>
+{
+    #[doc(hidden)]
+    type Wide: Arith<
+        R = crate::lanes::F64x8,
+        V = <<Self as Arith>::V as Rows>::Wide,
+        A = <<Self as Arith>::A as Rows>::Wide,
+    >;
+}
+
+/// Nothing where there are no AVX-512 lanes.
+#[cfg(not(target_arch = "x86_64"))]
+pub trait Lanes {}
+
+/// The plane, over reals `R`; [`D2`] is the kernel's.
+pub struct Dim2<R>(PhantomData<R>);
+/// Space, over reals `R`; [`D3`] is the kernel's.
+pub struct Dim3<R>(PhantomData<R>);
+pub type D2 = Dim2<f64>;
+pub type D3 = Dim3<f64>;
+
+macro_rules! marker {
+    ($($name:ident),*) => {$(
+        impl<R> Clone for $name<R> {
+            fn clone(&self) -> Self {
+                *self
+            }
+        }
+        impl<R> Copy for $name<R> {}
+        impl<R> Default for $name<R> {
+            fn default() -> Self {
+                $name(PhantomData)
+            }
+        }
+        impl<R> PartialEq for $name<R> {
+            fn eq(&self, _: &Self) -> bool {
+                true
+            }
+        }
+        impl<R> Eq for $name<R> {}
+        impl<R> Debug for $name<R> {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(stringify!($name))
+            }
+        }
+        // SAFETY-free: a marker holds no `R`.
+        unsafe impl<R> Send for $name<R> {}
+        unsafe impl<R> Sync for $name<R> {}
+    )*};
+}
+marker!(Dim2, Dim3);
+
+impl<R: Real> Arith for Dim2<R> {
+    type R = R;
+    type V = Vec2<R>;
+    type A = R;
 
     #[inline(always)]
-    fn cross(a: Vec2, b: Vec2) -> f64 {
+    fn cross(a: Vec2<R>, b: Vec2<R>) -> R {
         a.0[0] * b.0[1] - a.0[1] * b.0[0]
     }
     #[inline(always)]
-    fn spin_cross(w: f64, r: Vec2) -> Vec2 {
+    fn spin_cross(w: R, r: Vec2<R>) -> Vec2<R> {
         Vec2([-w * r.0[1], w * r.0[0]])
     }
     #[inline(always)]
-    fn twist_scalar(_w: f64, _n: Vec2) -> f64 {
-        0.0
+    fn twist_scalar(_w: R, _n: Vec2<R>) -> R {
+        R::zero()
     }
     #[inline(always)]
-    fn about_axis(_t: f64, _n: Vec2) -> f64 {
-        0.0
+    fn about_axis(_t: R, _n: Vec2<R>) -> R {
+        R::zero()
     }
     #[inline(always)]
-    fn project_angular(a: f64, _n: Vec2, _spin_dt: f64) -> f64 {
+    fn project_angular(a: R, _n: Vec2<R>, _spin_dt: R) -> R {
         a
     }
+    #[inline(always)]
+    fn contact_area(r: R) -> R {
+        R::splat(2.0) * r
+    }
+    #[inline(always)]
+    fn bond_section(rbar: R) -> Section<R> {
+        Section {
+            area: R::splat(2.0) * rbar,
+            inertia: R::splat(2.0) * (rbar * rbar * rbar) / R::splat(3.0),
+            polar: R::zero(),
+        }
+    }
+}
+
+impl Lanes for D2 {
+    #[cfg(target_arch = "x86_64")]
+    type Wide = Dim2<crate::lanes::F64x8>;
+}
+
+impl Space for D2 {
+    const DIM: usize = 2;
+
     fn ball_volume(radius: f64) -> f64 {
         std::f64::consts::PI * radius * radius
     }
     fn ball_inertia(mass: f64, radius: f64) -> f64 {
         0.5 * mass * radius * radius
     }
-    #[inline(always)]
-    fn contact_area(r: f64) -> f64 {
-        2.0 * r
-    }
-    fn bond_section(rbar: f64) -> Section {
-        Section {
-            area: 2.0 * rbar,
-            inertia: 2.0 * rbar.powi(3) / 3.0,
-            polar: 0.0,
-        }
-    }
 }
 
-impl Space for D3 {
-    type V = Vec3;
-    type A = Vec3;
-    const DIM: usize = 3;
+impl<R: Real> Arith for Dim3<R> {
+    type R = R;
+    type V = Vec3<R>;
+    type A = Vec3<R>;
 
     #[inline(always)]
-    fn cross(a: Vec3, b: Vec3) -> Vec3 {
+    fn cross(a: Vec3<R>, b: Vec3<R>) -> Vec3<R> {
         let (a, b) = (a.0, b.0);
         Vec3([
             a[1] * b[2] - a[2] * b[1],
@@ -235,38 +332,50 @@ impl Space for D3 {
         ])
     }
     #[inline(always)]
-    fn spin_cross(w: Vec3, r: Vec3) -> Vec3 {
+    fn spin_cross(w: Vec3<R>, r: Vec3<R>) -> Vec3<R> {
         Self::cross(w, r)
     }
     #[inline(always)]
-    fn twist_scalar(w: Vec3, n: Vec3) -> f64 {
+    fn twist_scalar(w: Vec3<R>, n: Vec3<R>) -> R {
         w.dot(n)
     }
     #[inline(always)]
-    fn about_axis(t: f64, n: Vec3) -> Vec3 {
+    fn about_axis(t: R, n: Vec3<R>) -> Vec3<R> {
         n * t
     }
     #[inline(always)]
-    fn project_angular(a: Vec3, n: Vec3, spin_dt: Vec3) -> Vec3 {
-        project_shear::<D3>(a, n, spin_dt)
+    fn project_angular(a: Vec3<R>, n: Vec3<R>, spin_dt: Vec3<R>) -> Vec3<R> {
+        project_shear::<Self>(a, n, spin_dt)
     }
+    #[inline(always)]
+    fn contact_area(r: R) -> R {
+        R::splat(std::f64::consts::PI) * r * r
+    }
+    #[inline(always)]
+    fn bond_section(rbar: R) -> Section<R> {
+        let r2 = rbar * rbar;
+        let inertia = R::splat(std::f64::consts::PI) * (r2 * r2) / R::splat(4.0);
+        Section {
+            area: R::splat(std::f64::consts::PI) * rbar * rbar,
+            inertia,
+            polar: R::splat(2.0) * inertia,
+        }
+    }
+}
+
+impl Lanes for D3 {
+    #[cfg(target_arch = "x86_64")]
+    type Wide = Dim3<crate::lanes::F64x8>;
+}
+
+impl Space for D3 {
+    const DIM: usize = 3;
+
     fn ball_volume(radius: f64) -> f64 {
         4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)
     }
     fn ball_inertia(mass: f64, radius: f64) -> f64 {
         0.4 * mass * radius * radius
-    }
-    #[inline(always)]
-    fn contact_area(r: f64) -> f64 {
-        std::f64::consts::PI * r * r
-    }
-    fn bond_section(rbar: f64) -> Section {
-        let inertia = std::f64::consts::PI * rbar.powi(4) / 4.0;
-        Section {
-            area: std::f64::consts::PI * rbar * rbar,
-            inertia,
-            polar: 2.0 * inertia,
-        }
     }
 }
 
@@ -281,25 +390,39 @@ pub fn unit<V: Vector>(k: usize) -> V {
 /// the rigid spin alone ([`project_shear`]); the tests below also turn by the old normal's turn onto `n`, to
 /// check the projection against that rotation.
 #[inline(always)]
-fn carry_shear<S: Space>(fs: S::V, n: S::V, turn: S::A) -> S::V {
+fn carry_shear<X: Arith>(fs: X::V, n: X::V, turn: X::A) -> X::V {
     let len2 = fs.norm2();
-    if len2 == 0.0 {
-        return fs;
-    }
-    let mut f = fs + S::spin_cross(turn, fs);
-    f -= n * f.dot(n);
-    // The turn in one step is tiny, so the squared length changes by a tiny `delta`; then the rescale
-    // `(1 + delta)^(-1/2)` is its series to second order (the third-order term, 5/16 delta^3, is at most
-    // 3.2e-16 of the length). That keeps the division and the root, which every sticking contact would wait
-    // on, off the chain after the carry.
-    let delta = f.norm2() * (1.0 / len2) - 1.0;
-    if delta.abs() < 1e-5 {
-        f * (1.0 + delta * (-0.5 + 0.375 * delta))
-    } else if delta > -1.0 {
-        f * (1.0 + delta).sqrt().recip()
-    } else {
-        f
-    }
+    let one = X::R::splat(1.0);
+    X::R::when(
+        len2.eq(X::R::zero()),
+        #[inline(always)]
+        || fs,
+        #[inline(always)]
+        || {
+            let mut f = fs + X::spin_cross(turn, fs);
+            f -= n * f.dot(n);
+            // The turn in one step is tiny, so the squared length changes by a tiny `delta`; then the rescale
+            // `(1 + delta)^(-1/2)` is its series to second order (the third-order term, 5/16 delta^3, is at
+            // most 3.2e-16 of the length). That keeps the division and the root, which every sticking contact
+            // would wait on, off the chain after the carry.
+            let delta = f.norm2() * (one / len2) - one;
+            X::R::when(
+                delta.abs().lt(X::R::splat(1e-5)),
+                #[inline(always)]
+                || f * (one + delta * (X::R::splat(-0.5) + X::R::splat(0.375) * delta)),
+                #[inline(always)]
+                || {
+                    X::R::when(
+                        delta.gt(-one),
+                        #[inline(always)]
+                        || f * (one / (one + delta).sqrt()),
+                        #[inline(always)]
+                        || f,
+                    )
+                },
+            )
+        },
+    )
 }
 
 /// Carries a stored shear vector into the contact plane of normal `n` without the old normal: turned by the
@@ -307,8 +430,8 @@ fn carry_shear<S: Space>(fs: S::V, n: S::V, turn: S::A) -> S::V {
 /// history). That turns it with the plane to first order in the plane's turn in one step, which is what the
 /// rotation by `n_old x n` does too; in 2D the two agree exactly.
 #[inline(always)]
-pub fn project_shear<S: Space>(fs: S::V, n: S::V, spin_dt: S::A) -> S::V {
-    carry_shear::<S>(fs, n, S::twist(spin_dt, n))
+pub fn project_shear<X: Arith>(fs: X::V, n: X::V, spin_dt: X::A) -> X::V {
+    carry_shear::<X>(fs, n, X::twist(spin_dt, n))
 }
 
 macro_rules! persist_vector {
@@ -325,6 +448,16 @@ macro_rules! persist_vector {
 }
 
 persist_vector!(Vec2, Vec3);
+
+// SAFETY: `repr(C)` arrays of f64 and of lane registers.
+#[cfg(target_arch = "x86_64")]
+unsafe impl Rows for Vec2 {
+    type Wide = Vec2<crate::lanes::F64x8>;
+}
+#[cfg(target_arch = "x86_64")]
+unsafe impl Rows for Vec3 {
+    type Wide = Vec3<crate::lanes::F64x8>;
+}
 persist!([] Section { area, inertia, polar });
 
 #[cfg(test)]

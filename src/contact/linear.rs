@@ -4,7 +4,10 @@
 
 use super::{BallView, Centres, ContactOut, ContactState, PairModel, PairMotion, Stiffness};
 use crate::error::{non_negative, positive, Result};
-use crate::space::{project_shear, Space, Vector};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::Rows;
+use crate::lanes::{blend_fields, Real};
+use crate::space::{project_shear, Arith, Space, Vector};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinearParams {
@@ -42,7 +45,7 @@ impl LinearParams {
     /// `mass` the contact's effective mass.
     #[inline(always)]
     pub fn law<S: Space>(&self, r: f64, length: f64, mass: EffectiveMass) -> LinearLaw {
-        self.factors().law::<S>(r, length, mass)
+        self.factors().law::<S>(r, length, || mass)
     }
 
     /// What the law takes from the parameters alone, for a pass to work out once rather than per contact.
@@ -63,20 +66,22 @@ impl LinearParams {
 /// A contact's effective mass as the fraction `num / den`: `m1 m2 / (m1 + m2)` between two balls, `m / 1`
 /// between a ball and a wall. Kept apart so that the law divides once for the stiffness and the dashpot.
 #[derive(Clone, Copy, Debug)]
-pub struct EffectiveMass {
-    pub num: f64,
-    pub den: f64,
+pub struct EffectiveMass<R = f64> {
+    pub num: R,
+    pub den: R,
 }
 
-impl EffectiveMass {
+impl<R: Real> EffectiveMass<R> {
     #[inline(always)]
-    pub fn between(m1: f64, m2: f64) -> Self {
+    pub fn between(m1: R, m2: R) -> Self {
         EffectiveMass {
             num: m1 * m2,
             den: m1 + m2,
         }
     }
+}
 
+impl EffectiveMass {
     /// Against a wall, which does not move with the ball.
     #[inline(always)]
     pub fn of_ball(m: f64) -> Self {
@@ -102,30 +107,37 @@ impl LinearFactors {
         self.params.friction == 0.0 && self.params.shear_damping == 0.0
     }
 
-    /// See [`LinearParams::law`].
+    /// See [`LinearParams::law`]; `mass` is asked for only where there are dashpots.
     #[inline(always)]
-    pub fn law<S: Space>(&self, r: f64, length: f64, mass: EffectiveMass) -> LinearLaw {
+    pub fn law<X: Arith>(
+        &self,
+        r: X::R,
+        length: X::R,
+        mass: impl FnOnce() -> EffectiveMass<X::R>,
+    ) -> LinearLaw<X::R> {
         let p = &self.params;
-        let stiffness = p.modulus * S::contact_area(r);
+        let c = X::R::splat;
+        let stiffness = c(p.modulus) * X::contact_area(r);
         // Most rock tests run without dashpots; skip the square root in the hot loop then. Both dashpots
         // share it, `sqrt(m k_s) = sqrt(m k_n) / sqrt(kappa)`, and `k_n = E A / L` and `m k_n` share one
         // division.
         let (kn, cn, cs) = if p.normal_damping > 0.0 || p.shear_damping > 0.0 {
-            let per = 1.0 / (length * mass.den);
-            let critical = 2.0 * (stiffness * mass.num * per).sqrt();
+            let mass = mass();
+            let per = c(1.0) / (length * mass.den);
+            let critical = c(2.0) * (stiffness * mass.num * per).sqrt();
             (
                 stiffness * mass.den * per,
-                p.normal_damping * critical,
-                self.shear_dashpot * critical,
+                c(p.normal_damping) * critical,
+                c(self.shear_dashpot) * critical,
             )
         } else {
-            (stiffness / length, 0.0, 0.0)
+            (stiffness / length, c(0.0), c(0.0))
         };
-        let ks = kn * self.per_ratio;
+        let ks = kn * c(self.per_ratio);
         LinearLaw {
             kn,
             ks,
-            friction: p.friction,
+            friction: c(p.friction),
             cn,
             cs,
         }
@@ -136,8 +148,17 @@ impl LinearFactors {
 /// was in is not kept, as the force is carried into the new plane by projection (see [`LinearLaw::update`]),
 /// and neither is the last gap, as the part of a step spent touching follows from the approach speed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LinearState<S: Space> {
-    pub shear_force: S::V,
+#[repr(C)]
+pub struct LinearState<X: Arith> {
+    pub shear_force: X::V,
+}
+
+blend_fields!([X: Arith] LinearState<X> { shear_force });
+
+// SAFETY: `repr(C)`, one vector, which `Lanes` widens field by field.
+#[cfg(target_arch = "x86_64")]
+unsafe impl<S: Space> Rows for LinearState<S> {
+    type Wide = LinearState<S::Wide>;
 }
 
 impl<S: Space> ContactState for LinearState<S> {
@@ -185,54 +206,92 @@ impl<S: Space> WallState<S> {
 
 /// The motion of side 2 relative to side 1 at the contact point.
 #[derive(Clone, Copy, Debug)]
-pub struct Kinematics<S: Space> {
-    pub normal: S::V,
-    pub gap: f64,
-    pub relative_velocity: S::V,
-    pub mean_spin: S::A,
+pub struct Kinematics<X: Arith> {
+    pub normal: X::V,
+    pub gap: X::R,
+    pub relative_velocity: X::V,
+    pub mean_spin: X::A,
 }
 
 #[derive(Clone, Copy, Debug)]
-pub struct LinearLaw {
-    pub kn: f64,
-    pub ks: f64,
-    pub friction: f64,
-    pub cn: f64,
-    pub cs: f64,
+pub struct LinearLaw<R = f64> {
+    pub kn: R,
+    pub ks: R,
+    pub friction: R,
+    pub cn: R,
+    pub cs: R,
 }
 
-impl LinearLaw {
+impl<R: Real> LinearLaw<R> {
     /// One force-displacement update from the last step's shear force `shear`; returns the new shear force
     /// and the force on side 2 (side 1 gets its negative).
     #[inline(always)]
-    pub fn update<S: Space>(&self, shear: S::V, k: &Kinematics<S>, dt: f64) -> (S::V, S::V) {
+    pub fn update<X: Arith<R = R>>(&self, shear: X::V, k: &Kinematics<X>, dt: R) -> (X::V, X::V) {
+        R::when(
+            k.gap.ge(R::zero()),
+            #[inline(always)]
+            || (X::V::zero(), X::V::zero()),
+            #[inline(always)]
+            || self.touching(shear, k, dt),
+        )
+    }
+
+    #[inline(always)]
+    fn touching<X: Arith<R = R>>(&self, shear: X::V, k: &Kinematics<X>, dt: R) -> (X::V, X::V) {
         let n = k.normal;
-        if k.gap >= 0.0 {
-            return (S::V::zero(), S::V::zero());
-        }
         let overlap = -k.gap;
         let vn = k.relative_velocity.dot(n);
         let vs = k.relative_velocity - n * vn;
         // Only the part of the step spent in contact loads the shear spring: the balls approached by
         // `-vn dt` in the step, so they touched for `overlap` of it when that is less.
         let approach = -vn * dt;
-        let fraction = if approach > overlap {
-            overlap / approach
-        } else {
-            1.0
-        };
-        let carried = project_shear::<S>(shear, n, k.mean_spin * dt);
+        let fraction = R::when(
+            approach.gt(overlap),
+            #[inline(always)]
+            || overlap / approach,
+            #[inline(always)]
+            || R::splat(1.0),
+        );
+        let carried = project_shear::<X>(shear, n, k.mean_spin * dt);
         let elastic_normal = self.kn * overlap;
-        let mut shear = carried - vs * (self.ks * dt * fraction);
+        let shear = carried - vs * (self.ks * dt * fraction);
         let limit = self.friction * elastic_normal;
         // Squared, so a sticking contact (most of them) takes no root.
-        let sliding = shear.norm2() > limit * limit;
-        if sliding {
-            shear = shear * (limit / shear.norm());
-        }
+        let sliding = shear.norm2().gt(limit * limit);
+        let shear = R::when(
+            sliding,
+            #[inline(always)]
+            || shear * (limit / shear.norm()),
+            #[inline(always)]
+            || shear,
+        );
         (shear, self.force(n, vn, vs, elastic_normal, shear, sliding))
     }
 
+    #[inline(always)]
+    fn force<V: Vector<R>>(
+        &self,
+        n: V,
+        vn: R,
+        vs: V,
+        elastic_normal: R,
+        shear: V,
+        sliding: R::Mask,
+    ) -> V {
+        // The full normal dashpot (PFC's mode 0): while the balls separate the total normal force may pull, which
+        // is what makes the contact the damped linear oscillator whose restitution has a closed form.
+        let force = n * (elastic_normal - self.cn * vn) + shear;
+        R::when(
+            sliding,
+            #[inline(always)]
+            || force,
+            #[inline(always)]
+            || force - vs * self.cs,
+        )
+    }
+}
+
+impl LinearLaw {
     /// The force on side 2 of a touching contact whose shear force after its last step is `shear`, in the
     /// motion `k` of that step: what the step applied, to rounding. The step scaled a sliding contact's shear
     /// force to the friction limit, so its length is the limit to rounding.
@@ -244,26 +303,6 @@ impl LinearLaw {
         let limit = self.friction * elastic_normal;
         let sliding = shear.norm2() >= limit * limit * (1.0 - 1e-12);
         self.force(n, vn, vs, elastic_normal, shear, sliding)
-    }
-
-    #[inline(always)]
-    fn force<V: Vector>(
-        &self,
-        n: V,
-        vn: f64,
-        vs: V,
-        elastic_normal: f64,
-        shear: V,
-        sliding: bool,
-    ) -> V {
-        // The full normal dashpot (PFC's mode 0): while the balls separate the total normal force may pull, which
-        // is what makes the contact the damped linear oscillator whose restitution has a closed form.
-        let force = n * (elastic_normal - self.cn * vn) + shear;
-        if sliding {
-            force
-        } else {
-            force - vs * self.cs
-        }
     }
 
     /// Translational stiffness this contact adds to each of its balls, for the critical timestep.
@@ -287,8 +326,14 @@ impl TooDeep {
     /// The contact of balls of radii `ri`, `rj` at `gap`, if it has gone too deep.
     #[inline(always)]
     fn past(gap: f64, ri: f64, rj: f64) -> Option<Self> {
-        (-gap > ri.min(rj)).then_some(TooDeep { overlap: -gap })
+        too_deep(gap, ri, rj).then_some(TooDeep { overlap: -gap })
     }
+}
+
+/// Whether the contact of balls of radii `ri`, `rj` at `gap` has gone too deep.
+#[inline(always)]
+fn too_deep<R: Real>(gap: R, ri: R, rj: R) -> R::Mask {
+    (-gap).gt(ri.min(rj))
 }
 
 impl LinearPairs {
@@ -302,7 +347,7 @@ impl LinearPairs {
     fn law<S: Space>(&self, (i, j): (usize, usize), balls: &BallView<S>) -> LinearLaw {
         let (ri, rj) = (balls.radius[i], balls.radius[j]);
         self.factors
-            .law::<S>(ri.min(rj), ri + rj, balls.effective_mass(i, j))
+            .law::<S>(ri.min(rj), ri + rj, || balls.effective_mass(i, j))
     }
 
     /// The contact of balls `i`, `j` in motion `m` (touching or not) from the last step's shear force `shear`:
@@ -317,12 +362,36 @@ impl LinearPairs {
         shear: S::V,
         dt: f64,
     ) -> (LinearState<S>, S::V, Option<TooDeep>) {
-        if m.gap >= 0.0 {
-            return (LinearState::default(), S::V::zero(), None);
-        }
-        let (shear_force, force) = self.law((i, j), balls).update(shear, &m.kinematics(), dt);
-        let deep = TooDeep::past(m.gap, balls.radius[i], balls.radius[j]);
-        (LinearState { shear_force }, force, deep)
+        let radii = (balls.radius[i], balls.radius[j]);
+        let mass = || balls.effective_mass(i, j);
+        let (state, force, deep) = self.contact_law::<S>(radii, mass, m, shear, dt);
+        (state, force, deep.then(|| TooDeep { overlap: -m.gap }))
+    }
+
+    /// [`LinearPairs::contact`] of balls of radii `ri`, `rj` and effective mass `mass` (asked for only with
+    /// dashpots), over any reals: whether it has gone too deep, lane by lane.
+    #[inline(always)]
+    pub fn contact_law<X: Arith>(
+        &self,
+        (ri, rj): (X::R, X::R),
+        mass: impl FnOnce() -> EffectiveMass<X::R>,
+        m: &PairMotion<X>,
+        shear: X::V,
+        dt: X::R,
+    ) -> (LinearState<X>, X::V, <X::R as Real>::Mask) {
+        // Written as "not apart" rather than "touching", so that a gap that is not a number goes the way
+        // `LinearLaw::update` sends it.
+        let (shear_force, force) = X::R::when_some(
+            !m.gap.ge(X::R::zero()),
+            #[inline(always)]
+            || {
+                let law = self.factors.law::<X>(ri.min(rj), ri + rj, mass);
+                law.update(shear, &m.kinematics(), dt)
+            },
+            #[inline(always)]
+            || (X::V::zero(), X::V::zero()),
+        );
+        (LinearState { shear_force }, force, too_deep(m.gap, ri, rj))
     }
 
     /// The force on ball 2 of the contact of balls `pair` in motion `m`, while they touch, from the shear force

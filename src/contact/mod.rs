@@ -18,8 +18,11 @@ use rayon::prelude::*;
 
 use crate::ball::Balls;
 use crate::cpu::HotCopy;
+use crate::lanes::{blend_fields, Real};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::{lane_of, load_rows, Rows, LANES};
 use crate::memory::held;
-use crate::space::{Space, Vector};
+use crate::space::{Arith, Space, Vector};
 use crate::timestep::{ball_critical_dt, inertia_scale, min_dt};
 
 /// Below this many items a parallel loop is not split further: rayon's overhead would exceed the work.
@@ -27,18 +30,20 @@ pub const GRAIN: usize = 512;
 /// What a contact puts on its two balls in one force pass: the force on side 2 (side 1 gets its negative) and
 /// the moment about each ball's centre, so the gather only adds.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ContactOut<S: Space> {
-    pub force: S::V,
-    pub moment1: S::A,
-    pub moment2: S::A,
+pub struct ContactOut<X: Arith> {
+    pub force: X::V,
+    pub moment1: X::A,
+    pub moment2: X::A,
 }
 
-impl<S: Space> ContactOut<S> {
+blend_fields!([X: Arith] ContactOut<X> { force, moment1, moment2 });
+
+impl<X: Arith> ContactOut<X> {
     /// `force` on side 2 acting on the line of centres (unit `normal` from ball 1 to ball 2), `arms` from the
     /// two centres: both moments are `arm (f x n)`.
     #[inline(always)]
-    pub fn on_centre_line(force: S::V, normal: S::V, arms: (f64, f64)) -> Self {
-        let t = S::cross(force, normal);
+    pub fn on_centre_line(force: X::V, normal: X::V, arms: (X::R, X::R)) -> Self {
+        let t = X::cross(force, normal);
         ContactOut {
             force,
             moment1: t * arms.0,
@@ -48,7 +53,7 @@ impl<S: Space> ContactOut<S> {
 
     /// With a pure `couple` on side 2 (a bond's) besides the force.
     #[inline(always)]
-    pub fn coupled(self, couple: S::A) -> Self {
+    pub fn coupled(self, couple: X::A) -> Self {
         ContactOut {
             moment1: self.moment1 + -couple,
             moment2: self.moment2 + couple,
@@ -58,11 +63,20 @@ impl<S: Space> ContactOut<S> {
 
     /// `force` on side 2 acting at `point`, between balls at `x1`, `x2`.
     #[inline(always)]
-    pub fn at(force: S::V, point: S::V, x1: S::V, x2: S::V) -> Self {
+    pub fn at(force: X::V, point: X::V, x1: X::V, x2: X::V) -> Self {
         ContactOut {
             force,
-            moment1: S::cross(point - x1, -force),
-            moment2: S::cross(point - x2, force),
+            moment1: X::cross(point - x1, -force),
+            moment2: X::cross(point - x2, force),
+        }
+    }
+
+    /// What a ball-ball list keeps of it.
+    #[inline(always)]
+    pub fn second(&self) -> SecondOut<X> {
+        SecondOut {
+            force: self.force,
+            moment: self.moment2,
         }
     }
 }
@@ -70,9 +84,16 @@ impl<S: Space> ContactOut<S> {
 /// What a ball-ball list keeps of a contact's output: its force and moment on the second ball. The first
 /// ball's share is summed by the pass itself, which runs ball by ball over each ball's own contacts.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SecondOut<S: Space> {
-    pub force: S::V,
-    pub moment: S::A,
+#[repr(C)]
+pub struct SecondOut<X: Arith> {
+    pub force: X::V,
+    pub moment: X::A,
+}
+
+// SAFETY: `repr(C)`, a vector and an angular quantity, which `Lanes` widens field by field.
+#[cfg(target_arch = "x86_64")]
+unsafe impl<S: Space> Rows for SecondOut<S> {
+    type Wide = SecondOut<S::Wide>;
 }
 
 /// Stiffness a contact adds to each of its balls, for the critical timestep: translational, shear (whose
@@ -181,6 +202,45 @@ pub trait PairModel<S: Space>: Sync {
         balls: &BallView<S>,
         state: &Self::State,
     ) -> Stiffness;
+
+    /// Whether the AVX-512 copy runs the model eight contacts at once ([`PairModel::update_lanes`]).
+    const LANES: bool = false;
+
+    /// Updates the contacts of `lanes` at once, each in a lane of the AVX-512 registers, and gives each lane's
+    /// share on its first ball; [`PairModel::update`] works out again, one at a time, the lanes it returns
+    /// besides (those with an event, say). A model without a lane form returns them all.
+    #[cfg(target_arch = "x86_64")]
+    fn update_lanes(&self, lanes: Lanes<S, Self::State>) -> (SecondOut<S::Wide>, u8) {
+        (SecondOut::default(), lanes.valid)
+    }
+}
+
+/// Up to eight consecutive contacts of a list, as a pass hands them to [`PairModel::update_lanes`]: from
+/// contact `first` on, those of the lanes of `valid` (the first few). The model writes their new states and
+/// second-ball outputs into `state` and `out`, lane `l` at index `l`.
+#[cfg(target_arch = "x86_64")]
+pub struct Lanes<'a, S: Space, St> {
+    pub first: usize,
+    pub valid: u8,
+    pub balls: &'a BallView<'a, S>,
+    pub pairs: &'a [(u32, u32)],
+    pub cur: &'a [St],
+    pub dt: f64,
+    pub state: &'a mut [St],
+    pub out: &'a mut [SecondOut<S>],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<S: Space, St> Lanes<'_, S, St> {
+    /// The index of the first or (`second`) the second ball of each lane's pair (zero outside `valid`).
+    #[inline(always)]
+    pub fn balls_of(&self, second: bool) -> [usize; LANES] {
+        std::array::from_fn(|l| {
+            self.pairs
+                .get(l)
+                .map_or(0, |&(i, j)| if second { j } else { i } as usize)
+        })
+    }
 }
 
 /// How many contacts ahead a pass asks the cache for the second ball's values, in a scene of at least
@@ -273,7 +333,13 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
         if blocks <= 1 {
             return self.hot.run(
                 #[inline(always)]
-                || self.block(b),
+                || {
+                    #[cfg(target_arch = "x86_64")]
+                    if M::LANES && self.hot == HotCopy::Avx512 {
+                        return self.lane_block(b);
+                    }
+                    self.block(b)
+                },
             );
         }
         let half = blocks / 2;
@@ -331,15 +397,69 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
                     self.model
                         .update(k, pair, self.balls, ahead, &self.cur[k], self.dt);
                 b.state[k - start] = s;
-                b.out[k - start] = SecondOut {
-                    force: o.force,
-                    moment: o.moment2,
-                };
+                b.out[k - start] = o.second();
                 *f -= o.force;
                 *m += o.moment1;
                 if let Some(e) = event {
                     events.push((k, e));
                 }
+            }
+        }
+        events
+    }
+
+    /// [`Pass::block`] eight contacts at a time, in lanes. Each ball's sums still add its contacts' shares in
+    /// contact order, and each lane gives its contact the bits `block` would, so the sums are the same too.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn lane_block(&self, b: PassBlock<S, M::State>) -> Vec<(usize, M::Event)> {
+        let start = self.adjacency.owned_from(b.first);
+        let end = start + b.state.len();
+        let mut events = Vec::new();
+        for first in (start..end).step_by(LANES) {
+            let n = (end - first).min(LANES);
+            let (from, to) = (first - start, first - start + n);
+            let valid = (1u16 << n).wrapping_sub(1) as u8;
+            let lanes = Lanes {
+                first,
+                valid,
+                balls: self.balls,
+                pairs: &self.pairs[first..first + n],
+                cur: &self.cur[first..first + n],
+                dt: self.dt,
+                state: &mut b.state[from..to],
+                out: &mut b.out[from..to],
+            };
+            // SAFETY: this is the AVX-512 copy.
+            let (shares, again) = unsafe {
+                crate::cpu::avx512_apart(
+                    #[inline(always)]
+                    || self.model.update_lanes(lanes),
+                )
+            };
+            for l in 0..n {
+                let k = first + l;
+                let pair = (self.pairs[k].0 as usize, self.pairs[k].1 as usize);
+                let share = if again & (1 << l) == 0 {
+                    lane_of::<SecondOut<S>>(&shares, l)
+                } else {
+                    let ahead = self.model.ahead(self.pairs[k], self.balls);
+                    let (s, o, event) =
+                        self.model
+                            .update(k, pair, self.balls, ahead, &self.cur[k], self.dt);
+                    b.state[k - start] = s;
+                    b.out[k - start] = o.second();
+                    if let Some(e) = event {
+                        events.push((k, e));
+                    }
+                    SecondOut {
+                        force: o.force,
+                        moment: o.moment1,
+                    }
+                };
+                let d = pair.0 - b.first;
+                b.force[d] -= share.force;
+                b.moment[d] += share.moment;
             }
         }
         events
@@ -745,21 +865,51 @@ impl<S: Space> WallContacts<S> {
 /// The geometry and relative motion of a ball pair: normal from ball 1 to ball 2, gap, contact point halfway
 /// across the gap (or overlap), velocity of ball 2's surface point relative to ball 1's there.
 #[derive(Clone, Copy, Debug)]
-pub struct PairMotion<S: Space> {
-    pub normal: S::V,
-    pub gap: f64,
-    pub point: S::V,
+pub struct PairMotion<X: Arith> {
+    pub normal: X::V,
+    pub gap: X::R,
+    pub point: X::V,
     /// Distances from ball 1's and ball 2's centre to the point.
-    pub arms: (f64, f64),
-    pub relative_velocity: S::V,
-    pub relative_spin: S::A,
-    pub mean_spin: S::A,
+    pub arms: (X::R, X::R),
+    pub relative_velocity: X::V,
+    pub relative_spin: X::A,
+    pub mean_spin: X::A,
 }
 
-impl<S: Space> PairMotion<S> {
+impl<X: Arith> PairMotion<X> {
+    /// The motion of `b2` against `b1`, whose line of centres is `c`.
+    #[inline(always)]
+    pub fn between(b1: &Ball<X>, b2: &Ball<X>, c: Centres<X>) -> Self {
+        let normal = c.normal;
+        let (gap, arms) = c.gap_and_arms(b1.radius, b2.radius);
+        // The point is `arms.0 n` from ball 1's centre and `-arms.1 n` from ball 2's, so the two surface
+        // velocities `v + w x r` differ by one cross product.
+        let spin = b2.spin * arms.1 + b1.spin * arms.0;
+        PairMotion {
+            normal,
+            gap,
+            point: c.point(b1.position, arms.0),
+            arms,
+            relative_velocity: b2.velocity - b1.velocity - X::spin_cross(spin, normal),
+            relative_spin: b2.spin - b1.spin,
+            mean_spin: (b1.spin + b2.spin) * X::R::splat(0.5),
+        }
+    }
+
+    /// What a parallel bond reads of the motion.
+    #[inline(always)]
+    pub fn bond_kinematics(&self) -> parallel_bond::BondKinematics<X> {
+        parallel_bond::BondKinematics {
+            normal: self.normal,
+            relative_velocity: self.relative_velocity,
+            relative_spin: self.relative_spin,
+            mean_spin: self.mean_spin,
+        }
+    }
+
     /// What the linear law reads of the motion.
     #[inline(always)]
-    pub fn kinematics(&self) -> linear::Kinematics<S> {
+    pub fn kinematics(&self) -> linear::Kinematics<X> {
         linear::Kinematics {
             normal: self.normal,
             gap: self.gap,
@@ -779,38 +929,62 @@ pub struct BallView<'a, S: Space> {
     pub mass: &'a [f64],
 }
 
-/// The line of centres of a pair: its length and its direction from ball 1 to ball 2.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Centres<S: Space> {
-    pub dist: f64,
-    pub normal: S::V,
+/// What a pair's motion reads of one ball.
+#[derive(Clone, Copy, Debug)]
+pub struct Ball<X: Arith> {
+    pub position: X::V,
+    pub velocity: X::V,
+    pub spin: X::A,
+    pub radius: X::R,
 }
 
-impl<S: Space> Centres<S> {
+/// The line of centres of a pair: its length and its direction from ball 1 to ball 2.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Centres<X: Arith> {
+    pub dist: X::R,
+    pub normal: X::V,
+}
+
+impl<X: Arith> Centres<X> {
+    /// From ball 1's centre to ball 2's.
+    #[inline(always)]
+    pub fn between(x1: X::V, x2: X::V) -> Self {
+        let d = x2 - x1;
+        Centres::along(d, d.norm2())
+    }
+
     /// From the centre-to-centre vector `d` and its squared length.
     #[inline(always)]
-    pub fn along(d: S::V, dist2: f64) -> Self {
+    pub fn along(d: X::V, dist2: X::R) -> Self {
         let dist = dist2.sqrt();
         // Coincident centres have no normal; any unit vector will do, the overlap check rejects the pair.
-        let normal = if dist > 0.0 {
-            d * (1.0 / dist)
-        } else {
-            S::V::from_fn(|k| if k == 0 { 1.0 } else { 0.0 })
-        };
+        let normal = X::R::when(
+            dist.gt(X::R::zero()),
+            #[inline(always)]
+            || d * (X::R::splat(1.0) / dist),
+            #[inline(always)]
+            || {
+                X::V::from_fn(
+                    #[inline(always)]
+                    |k| X::R::splat(if k == 0 { 1.0 } else { 0.0 }),
+                )
+            },
+        );
         Centres { dist, normal }
     }
 
     /// The gap between balls of radii `ri` and `rj` on this line, and the arms from their centres to the
     /// contact point, which sits mid-gap.
     #[inline(always)]
-    pub fn gap_and_arms(&self, ri: f64, rj: f64) -> (f64, (f64, f64)) {
+    pub fn gap_and_arms(&self, ri: X::R, rj: X::R) -> (X::R, (X::R, X::R)) {
         let gap = self.dist - ri - rj;
-        (gap, (ri + 0.5 * gap, rj + 0.5 * gap))
+        let half = X::R::splat(0.5);
+        (gap, (ri + half * gap, rj + half * gap))
     }
 
     /// The contact point `arm1` along this line from ball 1's centre `x1`.
     #[inline(always)]
-    pub fn point(&self, x1: S::V, arm1: f64) -> S::V {
+    pub fn point(&self, x1: X::V, arm1: X::R) -> X::V {
         x1 + self.normal * arm1
     }
 }
@@ -818,8 +992,7 @@ impl<S: Space> Centres<S> {
 impl<S: Space> BallView<'_, S> {
     #[inline(always)]
     pub fn centres(&self, i: usize, j: usize) -> Centres<S> {
-        let d = self.position[j] - self.position[i];
-        Centres::along(d, d.norm2())
+        Centres::between(self.position[i], self.position[j])
     }
 
     #[inline(always)]
@@ -830,20 +1003,28 @@ impl<S: Space> BallView<'_, S> {
     /// [`BallView::pair`] with the line of centres already known.
     #[inline(always)]
     pub fn motion(&self, i: usize, j: usize, c: Centres<S>) -> PairMotion<S> {
-        let (ri, rj) = (self.radius[i], self.radius[j]);
-        let normal = c.normal;
-        let (gap, arms) = c.gap_and_arms(ri, rj);
-        // The point is `arms.0 n` from ball 1's centre and `-arms.1 n` from ball 2's, so the two surface
-        // velocities `v + w x r` differ by one cross product.
-        let spin = self.spin[j] * arms.1 + self.spin[i] * arms.0;
-        PairMotion {
-            normal,
-            gap,
-            point: c.point(self.position[i], arms.0),
-            arms,
-            relative_velocity: self.velocity[j] - self.velocity[i] - S::spin_cross(spin, normal),
-            relative_spin: self.spin[j] - self.spin[i],
-            mean_spin: (self.spin[i] + self.spin[j]) * 0.5,
+        PairMotion::between(&self.ball(i), &self.ball(j), c)
+    }
+
+    #[inline(always)]
+    pub fn ball(&self, i: usize) -> Ball<S> {
+        Ball {
+            position: self.position[i],
+            velocity: self.velocity[i],
+            spin: self.spin[i],
+            radius: self.radius[i],
+        }
+    }
+
+    /// [`BallView::ball`] of the balls `at[l]` in lanes, for the lanes `l` of `valid`.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(crate) fn balls_in_lanes(&self, at: [usize; LANES], valid: u8) -> Ball<S::Wide> {
+        Ball {
+            position: load_rows(self.position, at, valid),
+            velocity: load_rows(self.velocity, at, valid),
+            spin: load_rows(self.spin, at, valid),
+            radius: load_rows(self.radius, at, valid),
         }
     }
 

@@ -6,15 +6,22 @@
 //! A bonded pair's slot also runs the pair's linear contact, so the pass works out the pair's geometry and
 //! motion once for both models (see [`Bonds`]).
 
+#[cfg(target_arch = "x86_64")]
+use super::linear::EffectiveMass;
 use super::linear::{LinearPairs, LinearState, TooDeep};
+#[cfg(target_arch = "x86_64")]
+use super::Lanes;
 use super::{
     BallView, Centres, ContactOut, ContactState, PairContacts, PairModel, PairMotion, SecondOut,
     Stiffness, Walk,
 };
 use crate::error::{non_negative, positive, Error, Result};
+use crate::lanes::{blend_fields, Real};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::{load_rows, store_rows, F64x8, Rows, LANES};
 use crate::memory::held;
 use crate::rng::Rng;
-use crate::space::{project_shear, Section, Space, Vector};
+use crate::space::{project_shear, Arith, Section, Space, Vector};
 
 /// A normally distributed strength; draws at or below zero are redrawn (P&C 2004 section 3.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,26 +106,30 @@ impl BondParams {
 /// What is fixed for a bond from its installation: radius, stiffnesses per unit area, strengths. The section
 /// follows from the radius in a few multiplications, so a bond does not stream it through every step.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BondGeometry {
-    pub rbar: f64,
-    pub kn: f64,
-    pub ks: f64,
-    pub tensile: f64,
-    pub cohesion: f64,
-    pub tan_friction: f64,
+#[repr(C)]
+pub struct BondGeometry<R = f64> {
+    pub rbar: R,
+    pub kn: R,
+    pub ks: R,
+    pub tensile: R,
+    pub cohesion: R,
+    pub tan_friction: R,
 }
 
 /// The bond's force and moment, carried from step to step in its contact plane, which turns with the line of
 /// centres.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct BondState<S: Space> {
+#[repr(C)]
+pub struct BondState<X: Arith> {
     /// Normal force, compression positive.
-    pub normal_force: f64,
-    pub shear_force: S::V,
+    pub normal_force: X::R,
+    pub shear_force: X::V,
     /// Twisting moment about the normal (always zero in 2D).
-    pub twist: f64,
-    pub bending: S::A,
+    pub twist: X::R,
+    pub bending: X::A,
 }
+
+blend_fields!([X: Arith] BondState<X> { normal_force, shear_force, twist, bending });
 
 /// Seen from the other ball, force and couple on "side 2" change sign; the normal force and the twist about
 /// the (reversed) normal stay as they are.
@@ -135,9 +146,22 @@ impl<S: Space> super::Sided for BondState<S> {
 
 /// What a bond's slot carries from step to step: the bond's loads and the pair's linear contact.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct BondedPair<S: Space> {
-    pub bond: BondState<S>,
-    pub contact: LinearState<S>,
+#[repr(C)]
+pub struct BondedPair<X: Arith> {
+    pub bond: BondState<X>,
+    pub contact: LinearState<X>,
+}
+
+blend_fields!([X: Arith] BondedPair<X> { bond, contact });
+
+// SAFETY: `repr(C)` records of f64, vectors and angular quantities, which `Lanes` widens field by field.
+#[cfg(target_arch = "x86_64")]
+unsafe impl<S: Space> Rows for BondedPair<S> {
+    type Wide = BondedPair<S::Wide>;
+}
+#[cfg(target_arch = "x86_64")]
+unsafe impl Rows for BondGeometry {
+    type Wide = BondGeometry<F64x8>;
 }
 
 impl<S: Space> ContactState for BondedPair<S> {
@@ -185,48 +209,55 @@ pub struct Failure {
 
 /// The motion of ball 2 relative to ball 1 at the bond's contact point.
 #[derive(Clone, Copy, Debug)]
-pub struct BondKinematics<S: Space> {
-    pub normal: S::V,
-    pub relative_velocity: S::V,
-    pub relative_spin: S::A,
-    pub mean_spin: S::A,
+pub struct BondKinematics<X: Arith> {
+    pub normal: X::V,
+    pub relative_velocity: X::V,
+    pub relative_spin: X::A,
+    pub mean_spin: X::A,
 }
 
-/// Result of one update: force on ball 2, pure couple on ball 2 (ball 1 gets the negatives), and a failure.
-pub struct BondUpdate<S: Space> {
-    pub state: BondState<S>,
-    pub force: S::V,
-    pub couple: S::A,
-    pub failure: Option<Failure>,
+/// Result of one update: the new state, its force on ball 2 and pure couple on ball 2 (ball 1 gets the
+/// negatives), and whether the bond fails in it, lane by lane (then none of them holds).
+pub struct BondUpdate<X: Arith> {
+    pub state: BondState<X>,
+    pub force: X::V,
+    pub couple: X::A,
+    pub fails: <X::R as Real>::Mask,
 }
 
-impl BondGeometry {
+/// `1 / A`, `Rbar / I` and `Rbar / J` of a bond: what turns its loads into the stresses on its rim.
+struct Arms<R> {
+    per_area: R,
+    bend: R,
+    twist: R,
+}
+
+impl<R: Real> BondGeometry<R> {
     /// One incremental update (P&C 2004 eq. 10-12), then the strength check.
     #[inline(always)]
-    pub fn update<S: Space>(
+    pub fn update<X: Arith<R = R>>(
         &self,
-        old: &BondState<S>,
-        k: &BondKinematics<S>,
-        dt: f64,
-    ) -> BondUpdate<S> {
+        old: &BondState<X>,
+        k: &BondKinematics<X>,
+        dt: R,
+    ) -> BondUpdate<X> {
         let n = k.normal;
-        let s = self.section::<S>();
+        let s = self.section::<X>();
         // Reciprocals of the section, taken while the pair's motion is still being worked out, so that the
         // strength check that ends each bond's chain of dependent operations multiplies instead of dividing.
-        let (per_area, bend_arm, twist_arm) =
-            (1.0 / s.area, self.rbar / s.inertia, self.twist_arm(s));
+        let arms = self.arms(s);
         // The carried loads turn with the bond's frame: projected into its new plane, which turns them with the
         // normal to first order in the step's turn (as a linear contact's shear force), and turned by the
         // balls' mean spin about the normal.
         let spin_dt = k.mean_spin * dt;
-        let shear_old = project_shear::<S>(old.shear_force, n, spin_dt);
-        let bending_old = S::project_angular(old.bending, n, spin_dt);
+        let shear_old = project_shear::<X>(old.shear_force, n, spin_dt);
+        let bending_old = X::project_angular(old.bending, n, spin_dt);
 
         let dn = k.relative_velocity.dot(n) * dt;
         let ds = (k.relative_velocity - n * k.relative_velocity.dot(n)) * dt;
         let dtheta = k.relative_spin * dt;
-        let dtheta_twist = S::twist_scalar(dtheta, n);
-        let dtheta_bend = dtheta - S::about_axis(dtheta_twist, n);
+        let dtheta_twist = X::twist_scalar(dtheta, n);
+        let dtheta_bend = dtheta - X::about_axis(dtheta_twist, n);
 
         let normal_force = old.normal_force - self.kn * s.area * dn;
         let shear_force = shear_old - ds * (self.ks * s.area);
@@ -238,51 +269,65 @@ impl BondGeometry {
             twist,
             bending,
         };
-
-        // `sigma >= tensile` and `tau >= cohesion + F_n / A tan(phi)` on squared lengths, so a bond in service
-        // takes no root; the stresses themselves are worked out only for a bond that fails.
-        let tension_left = self.tensile + normal_force * per_area;
-        let bent = bending.norm2() * (bend_arm * bend_arm);
-        let shear_left =
-            self.cohesion + normal_force * (per_area * self.tan_friction) - twist.abs() * twist_arm;
-        let sheared = shear_force.norm2() * (per_area * per_area);
-        let tension = tension_left <= 0.0 || bent >= tension_left * tension_left;
-        if tension || shear_left <= 0.0 || sheared >= shear_left * shear_left {
-            let sigma = -normal_force * per_area + bending.norm() * bend_arm;
-            let tau = shear_force.norm() * per_area + twist.abs() * twist_arm;
-            let mode = if tension {
-                BreakMode::Tension
-            } else {
-                BreakMode::Shear
-            };
-            return BondUpdate {
-                state: BondState::default(),
-                force: S::V::zero(),
-                couple: S::A::zero(),
-                failure: Some(Failure { mode, sigma, tau }),
-            };
-        }
         BondUpdate {
-            state,
+            fails: self.breaks(&state, &arms).1,
             force: n * normal_force + shear_force,
-            couple: S::about_axis(twist, n) + bending,
-            failure: None,
+            couple: X::about_axis(twist, n) + bending,
+            state,
         }
     }
 
+    /// Whether a bond in `state` breaks in tension, and whether it breaks at all: `sigma >= tensile` and
+    /// `tau >= cohesion + F_n / A tan(phi)` on squared lengths, so a bond in service takes no root; the
+    /// stresses themselves are worked out only for a bond that fails ([`BondGeometry::failure`]).
     #[inline(always)]
-    pub fn section<S: Space>(&self) -> Section {
-        S::bond_section(self.rbar)
+    fn breaks<X: Arith<R = R>>(&self, state: &BondState<X>, arms: &Arms<R>) -> (R::Mask, R::Mask) {
+        let zero = R::zero();
+        let tension_left = self.tensile + state.normal_force * arms.per_area;
+        let bent = state.bending.norm2() * (arms.bend * arms.bend);
+        let shear_left = self.cohesion + state.normal_force * (arms.per_area * self.tan_friction)
+            - state.twist.abs() * arms.twist;
+        let sheared = state.shear_force.norm2() * (arms.per_area * arms.per_area);
+        let tension = tension_left.le(zero) | bent.ge(tension_left * tension_left);
+        let fails = tension | shear_left.le(zero) | sheared.ge(shear_left * shear_left);
+        (tension, fails)
     }
 
-    /// `Rbar / J`, zero in 2D, where a bond has no polar moment and carries no twist.
     #[inline(always)]
-    fn twist_arm(&self, s: Section) -> f64 {
-        if s.polar > 0.0 {
-            self.rbar / s.polar
+    pub fn section<X: Arith<R = R>>(&self) -> Section<R> {
+        X::bond_section(self.rbar)
+    }
+
+    /// The arms of section `s`; `Rbar / J` is zero in 2D, where a bond has no polar moment and carries no
+    /// twist.
+    #[inline(always)]
+    fn arms(&self, s: Section<R>) -> Arms<R> {
+        Arms {
+            per_area: R::splat(1.0) / s.area,
+            bend: self.rbar / s.inertia,
+            twist: R::when(
+                s.polar.gt(R::zero()),
+                #[inline(always)]
+                || self.rbar / s.polar,
+                R::zero,
+            ),
+        }
+    }
+}
+
+impl BondGeometry {
+    /// How and at what stresses a bond fails in `state`, the state its update left (which
+    /// [`BondUpdate::fails`] says it cannot hold).
+    fn failure<S: Space>(&self, state: &BondState<S>) -> Failure {
+        let arms = self.arms(self.section::<S>());
+        let sigma = -state.normal_force * arms.per_area + state.bending.norm() * arms.bend;
+        let tau = state.shear_force.norm() * arms.per_area + state.twist.abs() * arms.twist;
+        let mode = if self.breaks(state, &arms).0 {
+            BreakMode::Tension
         } else {
-            0.0
-        }
+            BreakMode::Shear
+        };
+        Failure { mode, sigma, tau }
     }
 
     /// The translational, shear and purely rotational stiffness the bond adds to each ball, for the critical
@@ -469,26 +514,24 @@ impl BondPairs<'_> {
             };
             return (state, out, deep);
         }
-        let kin = BondKinematics {
-            normal: m.normal,
-            relative_velocity: m.relative_velocity,
-            relative_spin: m.relative_spin,
-            mean_spin: m.mean_spin,
+        let geometry = &self.geometry[k];
+        let u = geometry.update(&old.bond, &m.bond_kinematics(), dt);
+        let (bond, force, couple, broke) = if u.fails {
+            let failure = geometry.failure(&u.state);
+            let point = m.point;
+            let broke = BondEvent::Broke(BondFailure { failure, point });
+            (
+                BondState::default(),
+                S::V::zero(),
+                S::A::zero(),
+                Some(broke),
+            )
+        } else {
+            (u.state, u.force, u.couple, None)
         };
-        let u = self.geometry[k].update(&old.bond, &kin, dt);
         let out =
-            ContactOut::on_centre_line(u.force + contact_force, m.normal, m.arms).coupled(u.couple);
-        let broke = u.failure.map(|failure| {
-            BondEvent::Broke(BondFailure {
-                failure,
-                point: m.point,
-            })
-        });
-        let state = BondedPair {
-            bond: u.state,
-            contact,
-        };
-        (state, out, deep.or(broke))
+            ContactOut::on_centre_line(force + contact_force, m.normal, m.arms).coupled(couple);
+        (BondedPair { bond, contact }, out, deep.or(broke))
     }
 
     /// The forces on ball 2 of slot `k`'s linear contact (while its balls touch) and bond (while intact) in the
@@ -550,6 +593,64 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
         }
         let m = balls.motion(i, j, centres);
         self.run(k, (i, j), balls, &m, old, dt)
+    }
+
+    const LANES: bool = true;
+
+    /// Both models of eight slots in lanes. A lane whose slot is idle comes out empty, as in `update`; one
+    /// whose bond is broken, fails now or whose contact has gone too deep is worked out again on its own,
+    /// for its events (rare, and the lanes do not run a broken bond's slot).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn update_lanes(&self, x: Lanes<S, BondedPair<S>>) -> (SecondOut<S::Wide>, u8) {
+        let rows: [usize; LANES] = std::array::from_fn(|l| l);
+        let (i, j) = (x.balls_of(false), x.balls_of(true));
+        let (b1, b2) = (
+            x.balls.balls_in_lanes(i, x.valid),
+            x.balls.balls_in_lanes(j, x.valid),
+        );
+        let old: BondedPair<S::Wide> = load_rows(x.cur, rows, x.valid);
+        let geometry: BondGeometry<F64x8> = load_rows(&self.geometry[x.first..], rows, x.valid);
+        let status = |of: BondStatus| {
+            (0..x.pairs.len()).fold(0u8, |m, l| {
+                m | u8::from(self.status[x.first + l] == of) << l
+            })
+        };
+        let (broken, idle) = (status(BondStatus::Broken), status(BondStatus::Idle));
+
+        let dt = F64x8::splat(x.dt);
+        let m = PairMotion::between(&b1, &b2, Centres::between(b1.position, b2.position));
+        let mass = || {
+            let mass = |at| load_rows(x.balls.mass, at, x.valid);
+            EffectiveMass::between(mass(i), mass(j))
+        };
+        let (contact, contact_force, deep) = self.contact.contact_law::<S::Wide>(
+            (b1.radius, b2.radius),
+            mass,
+            &m,
+            old.contact.shear_force,
+            dt,
+        );
+        let u = geometry.update(&old.bond, &m.bond_kinematics(), dt);
+        let out =
+            ContactOut::on_centre_line(u.force + contact_force, m.normal, m.arms).coupled(u.couple);
+        let state = BondedPair {
+            bond: u.state,
+            contact,
+        };
+        let (state, out) = F64x8::when(
+            idle,
+            Default::default,
+            #[inline(always)]
+            || (state, out),
+        );
+        store_rows(x.state, 0, x.valid, state);
+        store_rows(x.out, 0, x.valid, out.second());
+        let share = SecondOut {
+            force: out.force,
+            moment: out.moment1,
+        };
+        (share, x.valid & !idle & (broken | u.fails | deep))
     }
 
     /// The linear contact's stiffness while the slot runs it (as the linear list counts every listed pair,

@@ -639,7 +639,7 @@ fn bad_loading_options_are_refused_naming_the_field() {
 fn bad_servo_settings_are_refused_naming_the_field() {
     let mut w = World::<D3>::new(Settings::default()).unwrap();
     let contact = LinearParams::new(1e8, 1.0, 0.5);
-    let k = w.add_wall(Wall::new(<D3 as Space>::V::zero(), unit::<Vec3>(2), contact).unwrap());
+    let k = w.add_wall(Wall::new(Vec3::zero(), unit::<Vec3>(2), contact).unwrap());
     let v = unit::<Vec3>(2) * -0.01;
     w.set_wall_velocity(k, v).unwrap();
     for (what, (stress, area, speed), field) in [

@@ -6,14 +6,14 @@
 use std::process::Command;
 
 use rockdem::{
-    BallSpec, BondParams, Joint, JointParams, JointRule, LinearParams, Settings, Space, Strength,
+    BallSpec, BondParams, Joint, JointParams, JointRule, LinearParams, Settings, Strength, Vec3,
     Vector, Wall, World, D3,
 };
 
 const R: f64 = 1e-3;
 
-fn up() -> <D3 as Space>::V {
-    <D3 as Space>::V::from_fn(|k| if k == 2 { 1.0 } else { 0.0 })
+fn up() -> Vec3 {
+    Vec3::from_fn(|k| if k == 2 { 1.0 } else { 0.0 })
 }
 
 /// Four touching balls in a column, bonded; a joint between the second and the third; the top bond pulled
