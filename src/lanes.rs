@@ -375,14 +375,33 @@ mod wide {
         let fields = wide.as_mut_ptr().cast::<F64x8>();
         for c0 in (0..n).step_by(8) {
             let width = field_mask(n - c0);
-            let mut loaded = [F64x8::default().0; 8];
-            for (l, row) in loaded.iter_mut().enumerate() {
-                let m = if valid & (1 << l) != 0 { width } else { 0 };
-                // SAFETY: see `F64x8`; the masked load reads only the fields of record `at[l]`, in bounds
-                // as checked above, and nothing for a lane outside `valid`.
-                *row = unsafe { _mm512_maskz_loadu_pd(m, base.wrapping_add(at[l] * n + c0)) };
-            }
-            for (c, column) in transpose(loaded).into_iter().enumerate().take(n - c0) {
+            let row_mask = |l: usize| if valid & (1 << l) != 0 { width } else { 0 };
+            let at = |l: usize| base.wrapping_add(at[l] * n + c0);
+            let columns = if n - c0 <= 4 {
+                // Four fields or fewer: half-width loads, which cross fewer cache lines, two rows to a
+                // register.
+                let mut pairs = [F64x8::default().0; 4];
+                for (q, pair) in pairs.iter_mut().enumerate() {
+                    // SAFETY: see `F64x8`; each masked load reads only the fields of record `at[l]`, in
+                    // bounds as checked above, and nothing for a lane outside `valid`.
+                    *pair = unsafe {
+                        let low = _mm256_maskz_loadu_pd(row_mask(q), at(q));
+                        let high = _mm256_maskz_loadu_pd(row_mask(q + 4), at(q + 4));
+                        _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(low), high)
+                    };
+                }
+                let q = transpose_pairs(interleave(pairs));
+                [q[0], q[1], q[2], q[3], q[0], q[0], q[0], q[0]]
+            } else {
+                let mut loaded = [F64x8::default().0; 8];
+                for (l, row) in loaded.iter_mut().enumerate() {
+                    // SAFETY: see `F64x8`; the masked load reads only the fields of record `at[l]`, in
+                    // bounds as checked above, and nothing for a lane outside `valid`.
+                    *row = unsafe { _mm512_maskz_loadu_pd(row_mask(l), at(l)) };
+                }
+                transpose(loaded)
+            };
+            for (c, column) in columns.into_iter().enumerate().take(n - c0) {
                 // SAFETY: `Rows` says `T::Wide` is `n` registers in field order, so this is field
                 // `c0 + c`.
                 unsafe { fields.add(c0 + c).write(F64x8(column)) };
@@ -407,11 +426,25 @@ mod wide {
                 // SAFETY: as in `load_rows`, `T::Wide` is `n` registers.
                 *column = unsafe { fields.add(c0 + c).read().0 };
             }
+            let row_mask = |l: usize| if valid & (1 << l) != 0 { width } else { 0 };
+            let at = |l: usize| base.wrapping_add((first + l) * n + c0);
+            if n - c0 <= 4 {
+                let pairs = interleave(transpose_pairs([block[0], block[1], block[2], block[3]]));
+                for (q, pair) in pairs.into_iter().enumerate() {
+                    // SAFETY: see `F64x8`; each masked store writes only the fields of record `first + l`,
+                    // in bounds as checked above, and nothing for a lane outside `valid`.
+                    unsafe {
+                        _mm256_mask_storeu_pd(at(q), row_mask(q), _mm512_castpd512_pd256(pair));
+                        let high = _mm512_extractf64x4_pd::<1>(pair);
+                        _mm256_mask_storeu_pd(at(q + 4), row_mask(q + 4), high);
+                    }
+                }
+                continue;
+            }
             for (l, row) in transpose(block).into_iter().enumerate() {
-                let m = if valid & (1 << l) != 0 { width } else { 0 };
                 // SAFETY: see `F64x8`; the masked store writes only the fields of record `first + l`, in
                 // bounds as checked above, and nothing for a lane outside `valid`.
-                unsafe { _mm512_mask_storeu_pd(base.wrapping_add((first + l) * n + c0), m, row) };
+                unsafe { _mm512_mask_storeu_pd(at(l), row_mask(l), row) };
             }
         }
     }
@@ -442,6 +475,38 @@ mod wide {
             0xff
         } else {
             (1u8 << n) - 1
+        }
+    }
+
+    /// Registers holding rows `q` and `q + 4` of up to four fields (in their low and high halves) to the
+    /// first four columns, or back: two rows interleaved, then pairs of pairs ([`transpose_pairs`]); each
+    /// step undoes itself, so the way back runs them in the other order.
+    #[inline(always)]
+    fn interleave(z: [__m512d; 4]) -> [__m512d; 4] {
+        // SAFETY: see `F64x8`.
+        unsafe {
+            [
+                _mm512_unpacklo_pd(z[0], z[1]),
+                _mm512_unpackhi_pd(z[0], z[1]),
+                _mm512_unpacklo_pd(z[2], z[3]),
+                _mm512_unpackhi_pd(z[2], z[3]),
+            ]
+        }
+    }
+
+    /// The second step of [`interleave`]'s transpose: pairs from two registers, per 256-bit half.
+    #[inline(always)]
+    fn transpose_pairs(t: [__m512d; 4]) -> [__m512d; 4] {
+        // SAFETY: see `F64x8`.
+        unsafe {
+            let lo = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+            let hi = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+            [
+                _mm512_permutex2var_pd(t[0], lo, t[2]),
+                _mm512_permutex2var_pd(t[1], lo, t[3]),
+                _mm512_permutex2var_pd(t[0], hi, t[2]),
+                _mm512_permutex2var_pd(t[1], hi, t[3]),
+            ]
         }
     }
 
