@@ -155,6 +155,7 @@ impl Real for f64 {
 #[cfg(target_arch = "x86_64")]
 pub(crate) use wide::{lane_of, load_rows, store_rows, LANES};
 #[cfg(target_arch = "x86_64")]
+#[doc(hidden)]
 pub use wide::{F64x8, Rows};
 
 #[cfg(target_arch = "x86_64")]
@@ -167,9 +168,11 @@ mod wide {
 
     /// Eight `f64`s in one AVX-512 register.
     ///
-    /// Every value of this type is made inside the AVX-512 copy of the hot loops ([`crate::cpu::HotCopy`]),
-    /// which runs only where the CPU has AVX-512 F, VL, DQ and BW: that is what makes the intrinsics below
-    /// sound to call. It lives in a private module, so that no code outside the kernel names it.
+    /// The kernel makes values of this type only inside the AVX-512 copy of the hot loops
+    /// ([`crate::cpu::HotCopy`]), which runs only where the CPU has AVX-512 F, VL, DQ and BW: that is what
+    /// makes the intrinsics below sound to call. It is public only because [`crate::space::Lanes`] names
+    /// it, and hidden: a host has no use for it, and must not work with it where the CPU lacks AVX-512.
+    #[doc(hidden)]
     #[derive(Clone, Copy)]
     #[repr(transparent)]
     pub struct F64x8(__m512d);
