@@ -6,8 +6,8 @@
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub, SubAssign};
 
-/// A real number, or eight of them side by side.
-pub trait Real:
+/// What reals and the vectors of them have in common: plain values that add, subtract and negate.
+pub trait Linear:
     Copy
     + Debug
     + Default
@@ -17,12 +17,14 @@ pub trait Real:
     + 'static
     + Add<Output = Self>
     + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Div<Output = Self>
     + Neg<Output = Self>
     + AddAssign
     + SubAssign
 {
+}
+
+/// A real number, or eight of them side by side.
+pub trait Real: Linear + Mul<Output = Self> + Div<Output = Self> {
     /// The outcome of a comparison, lane by lane.
     type Mask: Copy
         + BitAnd<Output = Self::Mask>
@@ -82,6 +84,8 @@ macro_rules! blend_fields {
     };
 }
 pub(crate) use blend_fields;
+
+impl Linear for f64 {}
 
 impl Real for f64 {
     type Mask = bool;
@@ -255,6 +259,8 @@ mod wide {
             }
         )*};
     }
+
+    impl Linear for F64x8 {}
 
     impl Real for F64x8 {
         type Mask = u8;

@@ -7,27 +7,12 @@ use std::marker::PhantomData;
 use crate::checkpoint::{persist, Persist, Reader};
 #[cfg(target_arch = "x86_64")]
 use crate::lanes::Rows;
-use crate::lanes::{Blend, Real};
+use crate::lanes::{Blend, Linear, Real};
 use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
 /// A small fixed-size vector of reals: positions and forces, and also angular quantities (a scalar in 2D). Its
 /// reals are `f64`s, or eight lanes of them where a law runs eight contacts at once ([`crate::lanes`]).
-pub trait Vector<R: Real = f64>:
-    Copy
-    + Debug
-    + Default
-    + PartialEq
-    + Send
-    + Sync
-    + 'static
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Neg<Output = Self>
-    + Mul<R, Output = Self>
-    + AddAssign
-    + SubAssign
-    + Blend<R>
-{
+pub trait Vector<R: Real = f64>: Linear + Mul<R, Output = Self> + Blend<R> {
     const LEN: usize;
     fn get(&self, k: usize) -> R;
     fn from_fn(f: impl FnMut(usize) -> R) -> Self;
@@ -98,6 +83,7 @@ macro_rules! fixed_vector {
                 s
             }
         }
+        impl<R: Real> Linear for $name<R> {}
         impl<R: Real> Blend<R> for $name<R> {
             #[inline(always)]
             fn blend(m: R::Mask, a: Self, b: Self) -> Self {
