@@ -1,9 +1,10 @@
 //! The hot loops, compiled twice: once for the baseline x86-64 that every build targets, and once for AVX-512
 //! (F, VL, DQ and BW), which a world takes where its CPU has it. A contact's update keeps some 40 values live,
 //! more than the baseline's 16 vector registers hold, so they spill onto the stack; AVX-512 has 32, and its
-//! instructions reach them for scalar arithmetic too (an AVX2 build, with 16, gained nothing). Both copies do
-//! the same IEEE operations on the same values in the same order (Rust neither fuses nor reorders them), so on
-//! one machine they give the same bits; only what the C library's `exp` and `tan` (in the smooth joints)
+//! instructions reach them for scalar arithmetic too (an AVX2 build, with 16, gained nothing). The AVX-512 copy
+//! also runs the bond pass eight bonds to a register ([`crate::lanes`]). Both copies do the same IEEE
+//! operations on the same values in the same order (Rust neither fuses nor reorders them), so on one machine
+//! they give the same bits; only what the C library's `exp` and `tan` (in the smooth joints)
 //! return may differ from one CPU to another, and they are the same symbol in both copies. Also here: the hint
 //! that asks the cache for a value ahead of its scattered read, which changes no result.
 

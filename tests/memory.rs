@@ -49,11 +49,11 @@ static COUNTING: Counting = Counting;
 #[path = "suite/walled_box.rs"]
 mod walled_box;
 use rockdem::space::unit;
-use walled_box::{sites, walled_box, R};
+use walled_box::{contact, sites, walled_box_with, R};
 
 /// Touching balls on a floor between side walls, under gravity, on linear contacts.
 fn touching_block<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
-    let mut w = walled_box::<S>(per_axis, 2.0 * R, threads);
+    let mut w = walled_box_with::<S>(per_axis, 2.0 * R, threads, contact());
     for site in sites(per_axis) {
         let x = S::V::from_fn(|k| (2 * site[k] + 1) as f64 * R);
         w.add_ball(BallSpec::new(x, R, 2650.0)).unwrap();

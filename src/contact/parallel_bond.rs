@@ -159,6 +159,7 @@ blend_fields!([X: Arith] BondedPair<X> { bond, contact });
 unsafe impl<S: Space> Rows for BondedPair<S> {
     type Wide = BondedPair<S::Wide>;
 }
+// SAFETY: `repr(C)`, six f64 against six lane registers.
 #[cfg(target_arch = "x86_64")]
 unsafe impl Rows for BondGeometry {
     type Wide = BondGeometry<F64x8>;
@@ -620,6 +621,7 @@ impl<S: Space> PairModel<S> for BondPairs<'_> {
 
         let dt = F64x8::splat(x.dt);
         let m = PairMotion::between(&b1, &b2, Centres::between(b1.position, b2.position));
+        // Only the dashpots ask for it.
         let mass = || {
             let mass = |at| load_rows(x.balls.mass, at, x.valid);
             EffectiveMass::between(mass(i), mass(j))

@@ -5,16 +5,22 @@
 
 use rockdem::rng::Rng;
 use rockdem::{
-    BallSpec, BondBreak, BondParams, Joint, JointParams, JointRule, Space, Strength, Vector, World,
+    BallSpec, BondBreak, BondParams, Joint, JointParams, JointRule, LinearParams, Space, Strength,
+    Vector, World,
 };
 
 pub use crate::walled_box::R;
-use crate::walled_box::{sites, walled_box};
+use crate::walled_box::{contact, sites, walled_box_with};
 use rockdem::space::unit;
 
 pub fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
+    scene_with(per_axis, threads, contact())
+}
+
+/// [`scene`] with these linear contacts.
+pub fn scene_with<S: Space>(per_axis: &[usize], threads: usize, contact: LinearParams) -> World<S> {
     let spacing = 2.02 * R;
-    let mut w = walled_box::<S>(per_axis, spacing, threads);
+    let mut w = walled_box_with::<S>(per_axis, spacing, threads, contact);
     let mut rng = Rng::new(2024);
     for site in sites(per_axis) {
         let x = S::V::from_fn(|k| (site[k] as f64 + 0.5) * spacing + rng.range(-0.005, 0.005) * R);
@@ -45,7 +51,16 @@ pub fn scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
 /// The scene cut at mid-height by an MSJCM joint with Table 2's B^J, stiffening from 32 kPa, below the
 /// stresses of the shaking.
 pub fn jointed_scene<S: Space>(per_axis: &[usize], threads: usize) -> World<S> {
-    let mut w = scene::<S>(per_axis, threads);
+    jointed_scene_with(per_axis, threads, contact())
+}
+
+/// [`jointed_scene`] with these linear contacts.
+pub fn jointed_scene_with<S: Space>(
+    per_axis: &[usize],
+    threads: usize,
+    contact: LinearParams,
+) -> World<S> {
+    let mut w = scene_with::<S>(per_axis, threads, contact);
     let d = S::DIM;
     let mid = unit::<S::V>(d - 1) * (0.5 * per_axis[d - 1] as f64 * 2.02 * R);
     w.set_joint_rule(JointRule::Jsc).unwrap();

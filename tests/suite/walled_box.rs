@@ -6,9 +6,19 @@ use rockdem::{LinearParams, Settings, Space, Vector, Wall, World};
 
 pub const R: f64 = 0.01;
 
-pub fn walled_box<S: Space>(per_axis: &[usize], spacing: f64, threads: usize) -> World<S> {
+/// The linear contacts of the box: between its balls and with its walls.
+pub fn contact() -> LinearParams {
+    LinearParams::new(1e8, 1.5, 0.5)
+}
+
+/// The box with these linear contacts (see [`contact`]).
+pub fn walled_box_with<S: Space>(
+    per_axis: &[usize],
+    spacing: f64,
+    threads: usize,
+    contact: LinearParams,
+) -> World<S> {
     let d = S::DIM;
-    let contact = LinearParams::new(1e8, 1.5, 0.5);
     let settings = Settings::<S> {
         gravity: unit::<S::V>(d - 1) * -9.81,
         linear: contact,
