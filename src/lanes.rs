@@ -157,7 +157,7 @@ impl Real for f64 {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(crate) use wide::{lane_of, load_rows, store_rows, LANES};
+pub(crate) use wide::{field_mask, lane_of, load_rows, store_rows, LANES};
 #[cfg(target_arch = "x86_64")]
 #[doc(hidden)]
 pub use wide::{F64x8, Rows};
@@ -215,7 +215,7 @@ mod wide {
     }
 
     macro_rules! lane_op {
-        ($($trait:ident $f:ident $assign:ident $fa:ident $intrinsic:ident),*) => {$(
+        ($($trait:ident $f:ident $intrinsic:ident),*) => {$(
             impl $trait for F64x8 {
                 type Output = F64x8;
                 #[inline(always)]
@@ -224,21 +224,23 @@ mod wide {
                     F64x8(unsafe { $intrinsic(self.0, o.0) })
                 }
             }
-            impl $assign for F64x8 {
-                #[inline(always)]
-                fn $fa(&mut self, o: F64x8) {
-                    *self = $trait::$f(*self, o);
-                }
-            }
         )*};
     }
-    lane_op!(
-        Add add AddAssign add_assign _mm512_add_pd,
-        Sub sub SubAssign sub_assign _mm512_sub_pd,
-        Mul mul MulAssign mul_assign _mm512_mul_pd,
-        Div div DivAssign div_assign _mm512_div_pd
-    );
-    use std::ops::{DivAssign, MulAssign};
+    lane_op!(Add add _mm512_add_pd, Sub sub _mm512_sub_pd, Mul mul _mm512_mul_pd, Div div _mm512_div_pd);
+
+    impl AddAssign for F64x8 {
+        #[inline(always)]
+        fn add_assign(&mut self, o: F64x8) {
+            *self = *self + o;
+        }
+    }
+
+    impl SubAssign for F64x8 {
+        #[inline(always)]
+        fn sub_assign(&mut self, o: F64x8) {
+            *self = *self - o;
+        }
+    }
 
     impl Neg for F64x8 {
         type Output = F64x8;
@@ -327,26 +329,24 @@ mod wide {
         type Wide = F64x8;
     }
 
-    /// Records of up to this many fields are gathered field by field rather than transposed (three-field
-    /// vectors gathered gave S2 nothing over the transpose).
-    const GATHERED: usize = 1;
-
     /// Fields a record may have: two registers' worth.
     const MAX_FIELDS: usize = 16;
 
-    /// The `f64`s of a record.
+    /// The `f64`s of a record, checked against its twin's registers.
     #[inline(always)]
-    const fn fields<T: Rows>() -> usize {
-        std::mem::size_of::<T>() / 8
+    fn fields<T: Rows>() -> usize {
+        let n = std::mem::size_of::<T>() / 8;
+        assert!(n <= MAX_FIELDS && std::mem::size_of::<T::Wide>() == n * 64);
+        n
     }
 
     /// The eight records `rows[at[l]]` (for the lanes `l` of `valid`; the others read nothing and hold zeros)
     /// in lanes: eight loads of a record each and a transpose, which moves them faster than lane-by-lane
-    /// inserts would; a record of one `f64` is gathered.
+    /// inserts would; a record of one `f64` is gathered (the three of a vector gathered gave S2 nothing over
+    /// the transpose).
     #[inline(always)]
     pub(crate) fn load_rows<T: Rows>(rows: &[T], at: [usize; 8], valid: u8) -> T::Wide {
         let n = fields::<T>();
-        assert!(n <= MAX_FIELDS && std::mem::size_of::<T::Wide>() == n * 64);
         let mut end = 0;
         for (l, &k) in at.iter().enumerate() {
             if valid & (1 << l) != 0 {
@@ -355,30 +355,18 @@ mod wide {
         }
         assert!(end <= rows.len());
         let base = rows.as_ptr().cast::<f64>();
-        if n <= GATHERED {
-            let mut wide = std::mem::MaybeUninit::<T::Wide>::uninit();
-            let fields = wide.as_mut_ptr().cast::<F64x8>();
+        if n == 1 {
             let mut index = [0i64; 8];
             for (x, &k) in index.iter_mut().zip(&at) {
-                *x = (k * n) as i64;
+                *x = k as i64;
             }
-            for c in 0..n {
-                // SAFETY: see `F64x8`; an i64 vector has the layout of the array, and the gather reads only
-                // field `c` of the records of the lanes of `valid`, in bounds as checked above; `T::Wide`
-                // is `n` registers, so this is its field `c`.
-                unsafe {
-                    let index = std::mem::transmute::<[i64; 8], __m512i>(index);
-                    let column = _mm512_mask_i64gather_pd::<8>(
-                        _mm512_setzero_pd(),
-                        valid,
-                        index,
-                        base.add(c),
-                    );
-                    fields.add(c).write(F64x8(column));
-                }
-            }
-            // SAFETY: the loop wrote all `n` fields.
-            return unsafe { wide.assume_init() };
+            // SAFETY: see `F64x8`; an i64 vector has the layout of the array, and the gather reads only the
+            // records of the lanes of `valid`, in bounds as checked above; `T::Wide` is one register.
+            return unsafe {
+                let index = std::mem::transmute::<[i64; 8], __m512i>(index);
+                let column = _mm512_mask_i64gather_pd::<8>(_mm512_setzero_pd(), valid, index, base);
+                std::mem::transmute_copy(&F64x8(column))
+            };
         }
         let mut wide = std::mem::MaybeUninit::<T::Wide>::uninit();
         let fields = wide.as_mut_ptr().cast::<F64x8>();
@@ -424,7 +412,6 @@ mod wide {
     #[inline(always)]
     pub(crate) fn store_rows<T: Rows>(rows: &mut [T], first: usize, valid: u8, wide: T::Wide) {
         let n = fields::<T>();
-        assert!(n <= MAX_FIELDS && std::mem::size_of::<T::Wide>() == n * 64);
         assert!(first + (8 - valid.leading_zeros() as usize) <= rows.len());
         let fields = (&wide as *const T::Wide).cast::<F64x8>();
         let base = rows.as_mut_ptr().cast::<f64>();
@@ -462,7 +449,7 @@ mod wide {
     #[inline(always)]
     pub(crate) fn lane_of<T: Rows>(wide: &T::Wide, l: usize) -> T {
         let n = fields::<T>();
-        assert!(n <= MAX_FIELDS && std::mem::size_of::<T::Wide>() == n * 64 && l < 8);
+        assert!(l < 8);
         let mut record = std::mem::MaybeUninit::<T>::uninit();
         let (from, to) = (
             (wide as *const T::Wide).cast::<f64>(),
@@ -477,9 +464,9 @@ mod wide {
         unsafe { record.assume_init() }
     }
 
-    /// The first `n` of eight fields (all eight for more).
+    /// The first `n` of eight fields or lanes (all eight for more).
     #[inline(always)]
-    fn field_mask(n: usize) -> u8 {
+    pub(crate) fn field_mask(n: usize) -> u8 {
         if n >= 8 {
             0xff
         } else {

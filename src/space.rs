@@ -241,9 +241,6 @@ macro_rules! marker {
                 f.write_str(stringify!($name))
             }
         }
-        // SAFETY-free: a marker holds no `R`.
-        unsafe impl<R> Send for $name<R> {}
-        unsafe impl<R> Sync for $name<R> {}
     )*};
 }
 marker!(Dim2, Dim3);

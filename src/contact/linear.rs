@@ -345,9 +345,18 @@ impl LinearPairs {
 
     #[inline(always)]
     fn law<S: Space>(&self, (i, j): (usize, usize), balls: &BallView<S>) -> LinearLaw {
-        let (ri, rj) = (balls.radius[i], balls.radius[j]);
-        self.factors
-            .law::<S>(ri.min(rj), ri + rj, || balls.effective_mass(i, j))
+        let radii = (balls.radius[i], balls.radius[j]);
+        self.pair_law::<S>(radii, || balls.effective_mass(i, j))
+    }
+
+    /// The law between balls of radii `ri`, `rj`, over any reals; `mass` is asked for only with dashpots.
+    #[inline(always)]
+    fn pair_law<X: Arith>(
+        &self,
+        (ri, rj): (X::R, X::R),
+        mass: impl FnOnce() -> EffectiveMass<X::R>,
+    ) -> LinearLaw<X::R> {
+        self.factors.law::<X>(ri.min(rj), ri + rj, mass)
     }
 
     /// The contact of balls `i`, `j` in motion `m` (touching or not) from the last step's shear force `shear`:
@@ -385,7 +394,7 @@ impl LinearPairs {
             !m.gap.ge(X::R::zero()),
             #[inline(always)]
             || {
-                let law = self.factors.law::<X>(ri.min(rj), ri + rj, mass);
+                let law = self.pair_law::<X>((ri, rj), mass);
                 law.update(shear, &m.kinematics(), dt)
             },
             #[inline(always)]

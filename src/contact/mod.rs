@@ -20,7 +20,7 @@ use crate::ball::Balls;
 use crate::cpu::HotCopy;
 use crate::lanes::{blend_fields, Real};
 #[cfg(target_arch = "x86_64")]
-use crate::lanes::{lane_of, load_rows, Rows, LANES};
+use crate::lanes::{field_mask, lane_of, load_rows, Rows, LANES};
 use crate::memory::held;
 use crate::space::{Arith, Space, Vector};
 use crate::timestep::{ball_critical_dt, inertia_scale, min_dt};
@@ -419,7 +419,7 @@ impl<S: Space, M: PairModel<S>> Pass<'_, S, M> {
         for first in (start..end).step_by(LANES) {
             let n = (end - first).min(LANES);
             let (from, to) = (first - start, first - start + n);
-            let valid = (1u16 << n).wrapping_sub(1) as u8;
+            let valid = field_mask(n);
             let lanes = Lanes {
                 first,
                 valid,
