@@ -19,8 +19,9 @@ use crate::contact::parallel_bond::{
 };
 use crate::contact::smooth_joint::{entry_closures, JointEvent, JointPairs, SmoothJointState};
 use crate::contact::{
-    add_stiffness, add_wall_stiffness, ball_removed, critical_dt, gather, pair_pass, BallStiffness,
-    BallSums, BallView, PairContacts, PairModel, SecondOut, Walk, WallContacts, GRAIN,
+    add_ball_stiffness, add_ball_wall_stiffness, add_stiffness, add_wall_stiffness, ball_removed,
+    critical_dt, gather, pair_pass, BallStiffness, BallSums, BallView, PairContacts, PairModel,
+    SecondOut, Walk, WallContacts, GRAIN,
 };
 use crate::cpu::HotCopy;
 use crate::error::{finite_vector, non_negative, positive, Error, Result};
@@ -211,6 +212,9 @@ pub struct World<S: Space> {
     walls_before: Vec<Wall<S>>,
     /// The fixed part of the contact stiffness; `None` once it has to be summed again.
     stiffness: Option<FixedStiffness>,
+    /// Whether the stiffness's sums were mended after bonds broke, so that its critical timestep has to be
+    /// worked out again.
+    resummed: bool,
     critical_dt: f64,
     limiting_ball: usize,
     /// Density scaling's factor on each ball's inertia, empty without it.
@@ -249,6 +253,7 @@ impl<S: Space> Clone for World<S> {
             scratch: self.scratch.clone(),
             walls_before: Vec::new(),
             stiffness: self.stiffness.clone(),
+            resummed: self.resummed,
             critical_dt: self.critical_dt,
             limiting_ball: self.limiting_ball,
             inertia_scale: self.inertia_scale.clone(),
@@ -301,7 +306,12 @@ impl<S: Space> Persist for World<S> {
         self.reference.put(out);
         self.skin.put(out);
         self.scratch.put(out);
-        self.stiffness.put(out);
+        // Mended sums have the bits of sums added again from nothing, which is what a loaded world does.
+        if self.resummed {
+            None::<FixedStiffness>.put(out);
+        } else {
+            self.stiffness.put(out);
+        }
         self.critical_dt.put(out);
         self.limiting_ball.put(out);
         self.inertia_scale.put(out);
@@ -327,6 +337,7 @@ impl<S: Space> Persist for World<S> {
             scratch: Persist::take(r)?,
             walls_before: Vec::new(),
             stiffness: Persist::take(r)?,
+            resummed: false,
             critical_dt: Persist::take(r)?,
             limiting_ball: Persist::take(r)?,
             inertia_scale: Persist::take(r)?,
@@ -368,6 +379,7 @@ impl<S: Space> World<S> {
             scratch: Scratch::default(),
             walls_before: Vec::new(),
             stiffness: None,
+            resummed: false,
             critical_dt: f64::INFINITY,
             limiting_ball: 0,
             inertia_scale: vec![],
@@ -1435,10 +1447,14 @@ impl<S: Space> World<S> {
             return Err(self.ball_fault(step, i, "contact force is no longer finite"));
         }
         // The critical timestep. The stiffness of linear contacts, intact bonds and walls is fixed from one
-        // list build to the next (or to a bond's break), so it is summed only then; a joint's changes as it
-        // closes, so it is added in every step.
+        // list build to the next, so it is summed only then, and mended for the balls of a bond that broke; a
+        // joint's changes as it closes, so it is added in every step.
         let scaling = self.settings.density_scaling;
         let fresh = match &self.stiffness {
+            Some(f) if !rebuild && self.resummed => Some(FixedStiffness::of_sums(
+                f.sums.clone(),
+                (&self.balls, scaling, &mut self.scratch.scale),
+            )),
             Some(_) if !rebuild => None,
             _ => Some(fixed_stiffness(
                 &view,
@@ -1497,15 +1513,15 @@ impl<S: Space> World<S> {
         let time = self.time + dt;
         if fresh.is_some() {
             self.stiffness = fresh;
+            self.resummed = false;
         }
-        if !failures.is_empty() {
-            self.stiffness = None;
-        }
+        let mut broke = Vec::new();
         if let Some(status) = handed_status {
             self.bonds.status = status;
         }
         for (k, BondFailure { failure, point }) in failures {
             let pair = self.bonds.contacts.pairs[k];
+            broke.extend([pair.0 as usize, pair.1 as usize]);
             self.bonds.status[k] = BondStatus::Broken;
             self.log_break(step, time, pair, failure, point, false);
         }
@@ -1538,7 +1554,35 @@ impl<S: Space> World<S> {
         self.critical_dt = critical.0 * self.dashpot_factor();
         self.limiting_ball = critical.1;
         self.max_speed = speed;
+        self.resum_stiffness(&broke);
         Ok(())
+    }
+
+    /// Sums the fixed stiffness of `balls` again from the committed state, after bonds of theirs broke: a
+    /// bond test breaks bonds in most steps past its peak, and summing every ball again each time took a
+    /// sixth of S2's steps. The critical timestep follows in the next step, as it did from the whole sum.
+    fn resum_stiffness(&mut self, balls: &[usize]) {
+        let Some(fixed) = self.stiffness.as_mut().filter(|_| !balls.is_empty()) else {
+            return;
+        };
+        let view = self.balls.view();
+        let linear_model = LinearPairs::new(&self.settings.linear);
+        let bond_model = BondPairs {
+            geometry: &self.bonds.geometry,
+            status: &self.bonds.status,
+            contact: &linear_model,
+        };
+        let (linear, bonds, walls) = (&self.linear, &self.bonds.contacts, &self.wall_contacts);
+        for &i in balls {
+            let mut sum = BallStiffness::default();
+            add_ball_stiffness(&mut sum, i, linear, &linear.state.cur, &linear_model, &view);
+            add_ball_stiffness(&mut sum, i, bonds, &bonds.state.cur, &bond_model, &view);
+            add_ball_wall_stiffness(&mut sum, i, walls, view.radius, |k| {
+                wall_stiffness(&self.walls, walls, k, view.radius, view.mass)
+            });
+            fixed.sums[i] = sum;
+        }
+        self.resummed = true;
     }
 
     fn log_break(
@@ -1672,9 +1716,20 @@ fn fixed_stiffness<S: Space, L: PairModel<S>, B: PairModel<S>>(
     add_wall_stiffness(&mut sums, wall_contacts, view.radius, |k| {
         wall_stiffness(walls, wall_contacts, k, view.radius, view.mass)
     });
-    FixedStiffness {
-        critical: critical_dt(balls, &sums, scaling, scale),
-        sums,
+    FixedStiffness::of_sums(sums, (balls, scaling, scale))
+}
+
+impl FixedStiffness {
+    /// The sums and the critical timestep they set (with density scaling to `scaling`, `scale` receives the
+    /// inertia factors).
+    fn of_sums<S: Space>(
+        sums: Vec<BallStiffness>,
+        (balls, scaling, scale): (&Balls<S>, Option<f64>, &mut Vec<f64>),
+    ) -> Self {
+        FixedStiffness {
+            critical: critical_dt(balls, &sums, scaling, scale),
+            sums,
+        }
     }
 }
 
@@ -1912,5 +1967,91 @@ mod tests {
         w.panic_in_step = false;
         w.cycle(1).unwrap();
         assert!(w.walls()[k].point.get(2) > wall_at.get(2));
+    }
+
+    /// Weakly bonded balls on a jittered lattice over a floor, under gravity and shaken, so that bonds break
+    /// in many steps between list builds.
+    fn breaking_block<S: Space>(per_axis: usize) -> World<S> {
+        let r = 1e-3;
+        let mut w = World::<S>::new(Settings {
+            gravity: S::V::from_fn(|k| if k == S::DIM - 1 { -9.81 } else { 0.0 }),
+            ..Settings::default()
+        })
+        .unwrap();
+        let mut rng = crate::rng::Rng::new(5);
+        let sites = (0..per_axis.pow(S::DIM as u32))
+            .map(|n| S::V::from_fn(|k| ((n / per_axis.pow(k as u32)) % per_axis) as f64 + 0.5));
+        for site in sites.collect::<Vec<_>>() {
+            let x = site * (2.02 * r) + S::V::from_fn(|_| rng.range(-0.005, 0.005) * r);
+            let mut spec = BallSpec::new(x, rng.range(0.9, 1.04) * r, 2650.0);
+            spec.velocity = S::V::from_fn(|_| rng.range(-0.5, 0.5));
+            w.add_ball(spec).unwrap();
+        }
+        let up = S::V::from_fn(|k| if k == S::DIM - 1 { 1.0 } else { 0.0 });
+        w.add_wall(Wall::new(S::V::zero(), up, w.settings().linear).unwrap());
+        let strength = crate::Strength {
+            mean: 1e6,
+            std: 5e5,
+        };
+        let bonds = BondParams {
+            modulus: 1e8,
+            stiffness_ratio: 1.5,
+            radius_multiplier: 1.0,
+            tensile: strength,
+            cohesion: strength,
+            friction_angle: 0.5,
+        };
+        w.set_bond_params(bonds, 3).unwrap();
+        assert!(w.install_bonds(0.25 * r).unwrap() > w.balls().len());
+        w
+    }
+
+    /// After bonds break, the stiffness sums of their balls are summed again alone; every ball's sum has the
+    /// bits that summing them all again from the committed state gives, walls and linear contacts included.
+    fn mended_sums_have_the_bits_of_new_ones<S: Space>(per_axis: usize) {
+        let mut w = breaking_block::<S>(per_axis);
+        let mut mended = 0;
+        for _ in 0..3000 {
+            w.cycle(1).unwrap();
+            if !w.resummed {
+                continue;
+            }
+            mended += 1;
+            let view = w.balls.view();
+            let linear_model = LinearPairs::new(&w.settings.linear);
+            let bond_model = BondPairs {
+                geometry: &w.bonds.geometry,
+                status: &w.bonds.status,
+                contact: &linear_model,
+            };
+            let again = fixed_stiffness(
+                &view,
+                &linear_model,
+                &w.linear,
+                &bond_model,
+                &w.bonds.contacts,
+                (&w.walls, &w.wall_contacts),
+                (&w.balls, None, &mut Vec::new()),
+            );
+            let bits = |s: &[BallStiffness]| -> Vec<(u64, u64)> {
+                s.iter().map(|b| (b.kt.to_bits(), b.kr.to_bits())).collect()
+            };
+            let mended_sums = &w.stiffness.as_ref().expect("mended sums").sums;
+            assert!(bits(mended_sums) == bits(&again.sums), "step {}", w.steps());
+        }
+        // Past one gather block, some balls are side 2 of contacts from an earlier block.
+        assert!(w.balls.len() > crate::contact::gather_block(w.balls.len()));
+        assert!(w.linear.len() > 0 && w.wall_contacts.len() > 0);
+        assert!(mended > 20, "bonds broke in {mended} steps only");
+    }
+
+    #[test]
+    fn mended_stiffness_sums_have_the_bits_of_new_ones_2d() {
+        mended_sums_have_the_bits_of_new_ones::<crate::D2>(24);
+    }
+
+    #[test]
+    fn mended_stiffness_sums_have_the_bits_of_new_ones_3d() {
+        mended_sums_have_the_bits_of_new_ones::<D3>(9);
     }
 }

@@ -264,7 +264,7 @@ const BALL_BLOCK: usize = GRAIN;
 /// earlier block it reads through the adjacency. The blocks follow from the ball count alone, so that a
 /// list's adjacency does too (a checkpoint holds it). Larger blocks leave fewer contacts to the scattered
 /// reads; a few dozen of them still spread the work over the threads.
-fn gather_block(balls: usize) -> usize {
+pub(crate) fn gather_block(balls: usize) -> usize {
     (balls / 16).clamp(GRAIN, 32 * GRAIN)
 }
 
@@ -1146,10 +1146,7 @@ pub fn add_stiffness<S: Space, M: PairModel<S>>(
 ) {
     let a = &list.adjacency;
     let width = gather_block(sums.len());
-    let of = |k: usize| {
-        let pair = (list.pairs[k].0 as usize, list.pairs[k].1 as usize);
-        model.stiffness(k, pair, balls, &states[k])
-    };
+    let of = |k: usize| contact_stiffness(list, states, model, balls, k);
     sums.par_chunks_mut(width)
         .enumerate()
         .for_each(|(block, sums)| {
@@ -1172,6 +1169,46 @@ pub fn add_stiffness<S: Space, M: PairModel<S>>(
         });
 }
 
+/// Ball `i`'s share of [`add_stiffness`], added to `sum` in the order that adds it: the ball's own contacts,
+/// then those it is side 2 of in list order (from earlier blocks, then from its own). A sum mended this way
+/// has the bits of one added again with all the others.
+pub fn add_ball_stiffness<S: Space, M: PairModel<S>>(
+    sum: &mut BallStiffness,
+    i: usize,
+    list: &PairContacts<M::State, S>,
+    states: &[M::State],
+    model: &M,
+    balls: &BallView<S>,
+) {
+    let (a, r, n) = (&list.adjacency, balls.radius[i], balls.radius.len());
+    let of = |k: usize| contact_stiffness(list, states, model, balls, k);
+    for k in a.owned(i) {
+        sum.add(of(k), r);
+    }
+    for &k in a.foreign(i) {
+        sum.add(of(k as usize), r);
+    }
+    let width = gather_block(n);
+    let first = i / width * width;
+    for k in a.owned_by(first..(first + width).min(n)) {
+        if list.pairs[k].1 as usize == i {
+            sum.add(of(k), r);
+        }
+    }
+}
+
+#[inline(always)]
+fn contact_stiffness<S: Space, M: PairModel<S>>(
+    list: &PairContacts<M::State, S>,
+    states: &[M::State],
+    model: &M,
+    balls: &BallView<S>,
+    k: usize,
+) -> Stiffness {
+    let pair = (list.pairs[k].0 as usize, list.pairs[k].1 as usize);
+    model.stiffness(k, pair, balls, &states[k])
+}
+
 /// Adds each ball's wall contacts' stiffness (`stiffness(k)` of contact `k`) to its sum.
 pub fn add_wall_stiffness<S: Space>(
     sums: &mut [BallStiffness],
@@ -1182,11 +1219,20 @@ pub fn add_wall_stiffness<S: Space>(
     sums.par_iter_mut()
         .enumerate()
         .with_min_len(GRAIN)
-        .for_each(|(i, sum)| {
-            for k in walls.of(i) {
-                sum.add(stiffness(k), radius[i]);
-            }
-        });
+        .for_each(|(i, sum)| add_ball_wall_stiffness(sum, i, walls, radius, &stiffness));
+}
+
+/// Ball `i`'s share of [`add_wall_stiffness`], added to `sum`.
+pub fn add_ball_wall_stiffness<S: Space>(
+    sum: &mut BallStiffness,
+    i: usize,
+    walls: &WallContacts<S>,
+    radius: &[f64],
+    stiffness: impl Fn(usize) -> Stiffness,
+) {
+    for k in walls.of(i) {
+        sum.add(stiffness(k), radius[i]);
+    }
 }
 
 /// The critical timestep of the balls with these stiffness sums, and the ball that sets it. With density
