@@ -1559,8 +1559,9 @@ impl<S: Space> World<S> {
     }
 
     /// Sums the fixed stiffness of `balls` again from the committed state, after bonds of theirs broke: a
-    /// bond test breaks bonds in most steps past its peak, and summing every ball again each time took a
-    /// sixth of S2's steps. The critical timestep follows in the next step, as it did from the whole sum.
+    /// bonded test breaks bonds in most steps past its peak, and summing every ball again each time doubled
+    /// the stage that does it in S2's 10,000 steps. The critical timestep follows in the next step, as it did
+    /// from the whole sum.
     fn resum_stiffness(&mut self, balls: &[usize]) {
         let Some(fixed) = self.stiffness.as_mut().filter(|_| !balls.is_empty()) else {
             return;
@@ -2041,7 +2042,7 @@ mod tests {
         }
         // Past one gather block, some balls are side 2 of contacts from an earlier block.
         assert!(w.balls.len() > crate::contact::gather_block(w.balls.len()));
-        assert!(w.linear.len() > 0 && w.wall_contacts.len() > 0);
+        assert!(!w.linear.is_empty() && !w.wall_contacts.is_empty());
         assert!(mended > 20, "bonds broke in {mended} steps only");
     }
 
