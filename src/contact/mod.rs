@@ -1152,13 +1152,7 @@ pub fn add_stiffness<S: Space, M: PairModel<S>>(
         .for_each(|(block, sums)| {
             let first = block * width;
             for (d, sum) in sums.iter_mut().enumerate() {
-                let i = first + d;
-                for k in a.owned(i) {
-                    sum.add(of(k), balls.radius[i]);
-                }
-                for &k in a.foreign(i) {
-                    sum.add(of(k as usize), balls.radius[i]);
-                }
+                add_owned_and_foreign(sum, first + d, a, balls.radius, of);
             }
             for k in a.owned_by(first..first + sums.len()) {
                 let j = list.pairs[k].1 as usize;
@@ -1180,20 +1174,33 @@ pub fn add_ball_stiffness<S: Space, M: PairModel<S>>(
     model: &M,
     balls: &BallView<S>,
 ) {
-    let (a, r, n) = (&list.adjacency, balls.radius[i], balls.radius.len());
+    let (a, n) = (&list.adjacency, balls.radius.len());
     let of = |k: usize| contact_stiffness(list, states, model, balls, k);
-    for k in a.owned(i) {
-        sum.add(of(k), r);
-    }
-    for &k in a.foreign(i) {
-        sum.add(of(k as usize), r);
-    }
+    add_owned_and_foreign(sum, i, a, balls.radius, of);
     let width = gather_block(n);
     let first = i / width * width;
     for k in a.owned_by(first..(first + width).min(n)) {
         if list.pairs[k].1 as usize == i {
-            sum.add(of(k), r);
+            sum.add(of(k), balls.radius[i]);
         }
+    }
+}
+
+/// Ball `i`'s own contacts' stiffness, then that of those it is side 2 of from earlier gather blocks, added
+/// to `sum`.
+#[inline(always)]
+fn add_owned_and_foreign(
+    sum: &mut BallStiffness,
+    i: usize,
+    a: &Adjacency,
+    radius: &[f64],
+    of: impl Fn(usize) -> Stiffness,
+) {
+    for k in a.owned(i) {
+        sum.add(of(k), radius[i]);
+    }
+    for &k in a.foreign(i) {
+        sum.add(of(k as usize), radius[i]);
     }
 }
 
