@@ -734,10 +734,11 @@ impl<S: Space> World<S> {
     /// Each ball's own critical timestep, from its true inertia and the stiffness of the last force pass (by
     /// ball index; infinite for a ball nothing holds): what a density-scaling target is chosen from.
     pub fn ball_critical_timesteps(&self) -> Vec<f64> {
+        // Mended sums count as none, as they do in a checkpoint (see `resum_stiffness`).
         let sums = match &self.stiffness {
             _ if !self.joints.contacts.is_empty() => &self.scratch.stiffness,
-            Some(f) => &f.sums,
-            None => return vec![f64::INFINITY; self.balls.len()],
+            Some(f) if !self.resummed => &f.sums,
+            _ => return vec![f64::INFINITY; self.balls.len()],
         };
         let b = &self.balls;
         (0..sums.len().min(b.len()))
@@ -753,7 +754,7 @@ impl<S: Space> World<S> {
             Some(q) => {
                 let q = crate::error::quantile("density_scaling", q)?;
                 // A scene changed since its last step (a joint cut, walls added) has no stiffness sums yet.
-                if self.stale || self.stiffness.is_none() {
+                if self.stale || self.stiffness.is_none() || self.resummed {
                     self.in_pool(|w| w.refresh())?;
                 }
                 let mut dts: Vec<f64> = self
@@ -1561,7 +1562,8 @@ impl<S: Space> World<S> {
     /// Sums the fixed stiffness of `balls` again from the committed state, after bonds of theirs broke: a
     /// bonded test breaks bonds in most steps past its peak, and summing every ball again each time doubled
     /// the stage that does it in S2's 10,000 steps. The critical timestep follows in the next step, as it did
-    /// from the whole sum.
+    /// from the whole sum. Until then the sums count as none, as they did when a break dropped them: a
+    /// checkpoint stores none, and what reads them between steps reads none.
     fn resum_stiffness(&mut self, balls: &[usize]) {
         let Some(fixed) = self.stiffness.as_mut().filter(|_| !balls.is_empty()) else {
             return;
@@ -2011,12 +2013,19 @@ mod tests {
     /// bits that summing them all again from the committed state gives, walls and linear contacts included.
     fn mended_sums_have_the_bits_of_new_ones<S: Space>(per_axis: usize) {
         let mut w = breaking_block::<S>(per_axis);
+        // The twin drops its sums where bonds broke, as the kernel did before it mended them.
+        let mut twin = w.clone();
         let mut mended = 0;
         for _ in 0..3000 {
             w.cycle(1).unwrap();
+            twin.cycle(1).unwrap();
+            assert_eq!(w.critical_dt.to_bits(), twin.critical_dt.to_bits());
+            assert!(w.balls.position == twin.balls.position);
             if !w.resummed {
                 continue;
             }
+            twin.stiffness = None;
+            twin.resummed = false;
             mended += 1;
             let view = w.balls.view();
             let linear_model = LinearPairs::new(&w.settings.linear);
