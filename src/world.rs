@@ -848,16 +848,21 @@ impl<S: Space> World<S> {
         let contact = LinearPairs::new(&self.settings.linear);
         let c = &self.bonds.contacts;
         (0..c.len()).map(move |k| {
-            let model = BondPairs {
-                geometry: &self.bonds.geometry,
-                status: &self.bonds.status,
-                contact: &contact,
-            };
+            let model = self.committed_bonds(&contact);
             let (i, j) = c.pairs[k];
             let pair = (i as usize, j as usize);
             let found = what(&model, k, pair, &self.balls.view(), &c.state.cur[k]);
             (c.pairs[k], found)
         })
+    }
+
+    /// The bond model over the committed bonds, whose pairs' contacts run `contact`.
+    fn committed_bonds<'a>(&'a self, contact: &'a LinearPairs) -> BondPairs<'a> {
+        BondPairs {
+            geometry: &self.bonds.geometry,
+            status: &self.bonds.status,
+            contact,
+        }
     }
 
     /// The bonded pairs' linear contact forces on ball 2 while their balls touch (their bonds' forces, a few
@@ -1565,16 +1570,13 @@ impl<S: Space> World<S> {
     /// from the whole sum. Until then the sums count as none, as they did when a break dropped them: a
     /// checkpoint stores none, and what reads them between steps reads none.
     fn resum_stiffness(&mut self, balls: &[usize]) {
-        let Some(fixed) = self.stiffness.as_mut().filter(|_| !balls.is_empty()) else {
+        // Taken out while the models borrow the world: a panic on the way leaves none, to be summed again.
+        let Some(mut fixed) = self.stiffness.take_if(|_| !balls.is_empty()) else {
             return;
         };
         let view = self.balls.view();
         let linear_model = LinearPairs::new(&self.settings.linear);
-        let bond_model = BondPairs {
-            geometry: &self.bonds.geometry,
-            status: &self.bonds.status,
-            contact: &linear_model,
-        };
+        let bond_model = self.committed_bonds(&linear_model);
         let (linear, bonds, walls) = (&self.linear, &self.bonds.contacts, &self.wall_contacts);
         for &i in balls {
             let mut sum = BallStiffness::default();
@@ -1585,6 +1587,7 @@ impl<S: Space> World<S> {
             });
             fixed.sums[i] = sum;
         }
+        self.stiffness = Some(fixed);
         self.resummed = true;
     }
 
@@ -1976,21 +1979,21 @@ mod tests {
     /// in many steps between list builds.
     fn breaking_block<S: Space>(per_axis: usize) -> World<S> {
         let r = 1e-3;
+        let up = crate::space::unit::<S::V>(S::DIM - 1);
         let mut w = World::<S>::new(Settings {
-            gravity: S::V::from_fn(|k| if k == S::DIM - 1 { -9.81 } else { 0.0 }),
+            gravity: up * -9.81,
             ..Settings::default()
         })
         .unwrap();
         let mut rng = crate::rng::Rng::new(5);
         let sites = (0..per_axis.pow(S::DIM as u32))
             .map(|n| S::V::from_fn(|k| ((n / per_axis.pow(k as u32)) % per_axis) as f64 + 0.5));
-        for site in sites.collect::<Vec<_>>() {
+        for site in sites {
             let x = site * (2.02 * r) + S::V::from_fn(|_| rng.range(-0.005, 0.005) * r);
             let mut spec = BallSpec::new(x, rng.range(0.9, 1.04) * r, 2650.0);
             spec.velocity = S::V::from_fn(|_| rng.range(-0.5, 0.5));
             w.add_ball(spec).unwrap();
         }
-        let up = S::V::from_fn(|k| if k == S::DIM - 1 { 1.0 } else { 0.0 });
         w.add_wall(Wall::new(S::V::zero(), up, w.settings().linear).unwrap());
         let strength = crate::Strength {
             mean: 1e6,
@@ -2029,11 +2032,7 @@ mod tests {
             mended += 1;
             let view = w.balls.view();
             let linear_model = LinearPairs::new(&w.settings.linear);
-            let bond_model = BondPairs {
-                geometry: &w.bonds.geometry,
-                status: &w.bonds.status,
-                contact: &linear_model,
-            };
+            let bond_model = w.committed_bonds(&linear_model);
             let again = fixed_stiffness(
                 &view,
                 &linear_model,
