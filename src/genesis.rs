@@ -31,13 +31,13 @@ const STEPS_PER_STAGE: u64 = 100;
 /// Static equilibrium for settling: mean unbalanced force below this fraction of the mean contact force.
 const EQUILIBRIUM: f64 = 1e-2;
 const MAX_SETTLE_STEPS: u64 = 40_000;
-/// Radius growth per round while a packing is looser than its jamming porosity: fewer than `DIM + 1` contacts
-/// per ball on average, short of the `2 DIM` a jammed frictionless packing has.
+/// A stress reading waits at most this many steps, past the first 200, for the balls to come to rest.
+const MAX_READING_STEPS: u64 = 2_000;
+/// Radius growth per round of a packing that has not yet carried load, frictionless and frictional.
 const LOOSE_GROWTH: f64 = 0.005;
-/// A frictional packing is loose while its vessel carries less than this fraction of the isotropic stress; it
-/// then grows by `FRICTIONAL_LOOSE_GROWTH` a round.
-const LOOSE_STRESS: f64 = 0.1;
 const FRICTIONAL_LOOSE_GROWTH: f64 = 0.001;
+/// A packing whose vessel carries less than this fraction of the isotropic stress carries no load.
+const LOOSE_STRESS: f64 = 0.1;
 /// A target looser than frictionless jamming is packed with the material's packing friction, lowered by
 /// `FRICTION_DECREASE` a round until the porosity is reached or the friction is below `MIN_PACKING_FRICTION`.
 /// Halving keeps each round's step in porosity within twice the tolerance: spheres in a 20 mm cylinder went
@@ -58,6 +58,8 @@ const FLOATER_ROUNDS_AT_STRESS: usize = 4;
 const FLOATERS_LEFT: f64 = 0.02;
 /// At most this fraction of the balls, still loose after the rounds, is removed.
 const FLOATERS_REMOVED: f64 = 0.05;
+/// Rounds of growth, installation and removal after that, at most.
+const FINAL_FLOATER_ROUNDS: usize = 8;
 
 /// The specimen shapes; the axial (loading) direction is the last axis (z in 3D, y in 2D).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -589,7 +591,7 @@ pub fn pack<S: Space>(
     let placed = (material.packing_friction > 0.0).then(|| world.clone());
     expand(&mut world, &radii)?;
     settle(&mut world)?;
-    install_isotropic_stress(&mut world, &vessel, stress, modulus)?;
+    install_isotropic_stress(&mut world, &vessel, stress, modulus, Install::Jammed)?;
     let mut grown = BTreeSet::new();
     let removed = hold_floaters_at_stress(&mut world, &vessel, stress, modulus, &mut grown)?;
     let mut packed = Packed {
@@ -799,46 +801,160 @@ fn mean_face_stress<S: Space>(w: &World<S>, vessel: &Vessel<S>) -> f64 {
     vessel.tensor_mean(stresses)
 }
 
+/// How close to the isotropic stress an installation has to end.
+#[derive(Clone, Copy, PartialEq)]
+enum Install {
+    /// Within 5% of it.
+    Stress,
+    /// At 95% of it or more where it was approached from below: jammed, for the floater rounds to bring to the
+    /// stress. From below, a frictionless packing this close to jamming keeps giving way: grown by a fraction of
+    /// its elastic strain, it rearranges into a denser packing that carries less, and five 2D specimens of eight
+    /// spent 40,000 steps there without reaching the stress. Jammed past it, after its floaters grew, it comes
+    /// down to the stress in a few rounds. One that starts above the stress (a 3D packing expanded past
+    /// jamming) is brought down to within 5%, as for `Stress`.
+    Jammed,
+}
+
 /// P&C 2004's isotropic stress installation: the vessel stays put and all radii are scaled together until the
-/// mean stress on its faces is the target within 5%. A wall servo would do the same job by moving the faces,
-/// but its overshoot loosens the packing and changes the porosity the user asked for.
+/// mean stress on its faces is the target. A wall servo would do the same job by moving the faces, but its
+/// overshoot loosens the packing and changes the porosity the user asked for.
 fn install_isotropic_stress<S: Space>(
     world: &mut World<S>,
     vessel: &Vessel<S>,
     stress: f64,
     modulus: f64,
+    until: Install,
 ) -> Result<()> {
-    // Frictionless balls jam at 2 DIM contacts a ball, so fewer than DIM + 1 tell an unjammed packing; frictional
-    // ones jam anywhere down to DIM + 1 with their rattlers, so there the stress itself tells.
-    let frictional = is_frictional(world);
     let start = world.steps();
+    let ids = world.balls().id.clone();
+    let mut search = ScaleSearch::new(stress, modulus, is_frictional(world));
+    let mut scale = 1.0;
     while world.steps() - start < MAX_SETTLE_STEPS {
-        let now = mean_face_stress(world, vessel);
-        let loose = if frictional {
-            now < LOOSE_STRESS * stress
-        } else {
-            let counts = world.contacts_per_ball();
-            counts.iter().map(|&c| c as f64).sum::<f64>()
-                < (S::DIM + 1) as f64 * counts.len() as f64
-        };
-        if (now / stress - 1.0).abs() < 0.05 && !loose {
+        let now = static_face_stress(world, vessel, stress)?;
+        let ratio = now / stress;
+        let jammed = until == Install::Jammed && search.below.is_some();
+        if ratio > 0.95 && (ratio < 1.05 || jammed) {
             break;
         }
-        // A contact's stress is about E* times its overlap over the ball radius, so this growth closes half
-        // of the gap between the two stresses; a packing too loose to carry load first grows until it jams,
-        // a frictional one in finer steps, since it jams at the first contacts it makes.
-        let factor = if !loose {
-            1.0 + 0.5 * (stress - now) / modulus
-        } else if frictional {
-            1.0 + FRICTIONAL_LOOSE_GROWTH
-        } else {
-            1.0 + LOOSE_GROWTH
-        };
-        let ids = world.balls().id.clone();
-        grow(world, &ids, factor)?;
-        world.cycle(200)?;
+        let next = search.next(scale, now);
+        grow(world, &ids, next / scale)?;
+        scale = next;
     }
     Ok(())
+}
+
+/// Where the next radius scale of an installation comes from: the scale (relative to the radii it started
+/// with) and stress read nearest the target from below and from above, and the reading before the last.
+struct ScaleSearch {
+    stress: f64,
+    modulus: f64,
+    /// The growth of a packing that has never carried load.
+    loose_growth: f64,
+    below: Option<(f64, f64)>,
+    above: Option<(f64, f64)>,
+    last: Option<(f64, f64)>,
+    /// Readings in a row that carried nothing since one did (None while none has).
+    idle: Option<i32>,
+}
+
+impl ScaleSearch {
+    fn new(stress: f64, modulus: f64, frictional: bool) -> Self {
+        // A frictional packing jams at the first contacts it makes, so it grows in finer steps.
+        let loose_growth = if frictional {
+            FRICTIONAL_LOOSE_GROWTH
+        } else {
+            LOOSE_GROWTH
+        };
+        ScaleSearch {
+            stress,
+            modulus,
+            loose_growth,
+            below: None,
+            above: None,
+            last: None,
+            idle: None,
+        }
+    }
+
+    /// The scale to try after `scale` carried `now`.
+    /// - A packing that carries load steps to the stress along the line through its last two readings, or,
+    ///   without one, by half the growth that would close the gap if each contact's stress were E* times its
+    ///   overlap over the ball radius.
+    /// - One that has never carried load grows by the loose growth; one that carried some and let it go grows
+    ///   from the elastic strain up, doubling each round: 0.5% a round would swing it between nothing and 20x.
+    /// - Once the stress lies between two scales, a step out of them, or into a packing that carries nothing,
+    ///   takes their middle: such a packing gives up all its load at a shrink a few times its elastic strain.
+    fn next(&mut self, scale: f64, now: f64) -> f64 {
+        let (stress, strain) = (self.stress, self.stress / self.modulus);
+        if now < stress {
+            self.below = Some((scale, now));
+        } else {
+            self.above = Some((scale, now));
+        }
+        // Scales a tenth of the stress's strain apart with no answer between them: the packing rearranged, and
+        // the one above no longer carries what it did.
+        if let (Some((lo, _)), Some((hi, _))) = (self.below, self.above) {
+            if hi - lo < 0.1 * strain * lo {
+                self.above = None;
+            }
+        }
+        let carries = |s: f64| s >= LOOSE_STRESS * stress;
+        let last = self.last.replace((scale, now));
+        self.idle = match self.idle {
+            _ if carries(now) => Some(0),
+            None => None,
+            Some(k) => Some(k + 1),
+        };
+        let full = scale * (stress - now) / self.modulus;
+        let step = match last {
+            Some((s0, r0)) if carries(now) && carries(r0) && now != r0 && scale != s0 => {
+                let slope = (now - r0) / (scale - s0);
+                // Read in a packing that rearranges, the line can point anywhere: its step is kept between
+                // one and four times the growth that closes the gap.
+                if slope > 0.0 {
+                    scale
+                        + ((stress - now) / slope).clamp(full.min(4.0 * full), full.max(4.0 * full))
+                } else {
+                    scale + 0.5 * full
+                }
+            }
+            _ => scale + 0.5 * full,
+        };
+        let loose = match self.idle {
+            None => self.loose_growth,
+            Some(k) => (strain * 2f64.powi(k)).min(self.loose_growth),
+        };
+        match (self.below, self.above) {
+            (Some((lo, _)), Some((hi, _))) if !carries(now) || step <= lo || step >= hi => {
+                0.5 * (lo + hi)
+            }
+            (_, None) if !carries(now) => scale * (1.0 + loose),
+            _ => step,
+        }
+    }
+}
+
+/// The stress the faces carry once the balls have come to rest after their radii changed. Read while they
+/// still move, it holds the growth's own pulse: a 2D packing short of jamming read half the stress 200 steps
+/// after each growth, and nothing once left alone for 600. Rest is an unbalanced force below `EQUILIBRIUM`,
+/// faces that carry next to nothing, or `MAX_READING_STEPS`.
+fn static_face_stress<S: Space>(
+    world: &mut World<S>,
+    vessel: &Vessel<S>,
+    stress: f64,
+) -> Result<f64> {
+    world.cycle(200)?;
+    let start = world.steps();
+    loop {
+        let now = mean_face_stress(world, vessel);
+        if world.unbalanced_force_ratio() < EQUILIBRIUM
+            || now < 0.01 * stress
+            || world.steps() - start >= MAX_READING_STEPS
+        {
+            return Ok(now);
+        }
+        world.cycle(100)?;
+    }
 }
 
 /// Whether the balls are being packed with friction (see `compact_with_friction`).
@@ -886,7 +1002,7 @@ fn compact_with_friction<S: Space>(
     let mut best: Option<Packed<S>> = None;
     loop {
         settle(&mut world)?;
-        install_isotropic_stress(&mut world, vessel, stress, modulus)?;
+        install_isotropic_stress(&mut world, vessel, stress, modulus, Install::Jammed)?;
         let (mut copy, mut grown) = (world.clone(), BTreeSet::new());
         let removed = hold_floaters_at_stress(&mut copy, vessel, stress, modulus, &mut grown)?;
         let porosity = porosity_of(&copy, vessel);
@@ -932,8 +1048,9 @@ fn grow<S: Space>(world: &mut World<S>, ids: &[u64], factor: f64) -> Result<()> 
 /// floaters until they are held, but that presses the whole packing 3 to 5 times harder than the stress asked.
 /// So the stress is installed again after each growth round, by scaling every radius, which frees some of the
 /// floaters again, fewer each round; after at most `FLOATER_ROUNDS_AT_STRESS` rounds, or once no more than
-/// `FLOATERS_LEFT` of the balls are loose, the rest (up to `FLOATERS_REMOVED` of them) are removed. Returns
-/// how many grew and stayed, and how many went (those still loose after growing).
+/// `FLOATERS_LEFT` of the balls are loose, the rest (up to `FLOATERS_REMOVED` of them) are removed. The rounds
+/// after that end with every ball held at the stress, or after `FINAL_FLOATER_ROUNDS` with what they reached.
+/// Returns how many grew and stayed, and how many went (those still loose after growing).
 fn hold_floaters_at_stress<S: Space>(
     world: &mut World<S>,
     vessel: &Vessel<S>,
@@ -946,19 +1063,20 @@ fn hold_floaters_at_stress<S: Space>(
     // once they are gone.
     let too_loose = |w: &World<S>, loose: &[u64]| share(w, loose) > 0.5;
     let mut loose = floaters(world);
-    for _ in 0..FLOATER_ROUNDS_AT_STRESS {
-        if share(world, &loose) <= FLOATERS_LEFT || too_loose(world, &loose) {
+    // The first round always runs: the installation before it stops once the packing is jammed.
+    for round in 0..FLOATER_ROUNDS_AT_STRESS {
+        if too_loose(world, &loose) || (round > 0 && share(world, &loose) <= FLOATERS_LEFT) {
             break;
         }
         grow_floaters(world, grown)?;
-        install_isotropic_stress(world, vessel, stress, modulus)?;
+        install_isotropic_stress(world, vessel, stress, modulus, Install::Stress)?;
         loose = floaters(world);
     }
     if too_loose(world, &loose) {
         return remove_balls(world, loose, grown);
     }
     // Removing more would leave holes (a specimen a few balls across can have 7% loose after every round):
-    // those grow until held instead, and the stress ends above the one asked.
+    // those grow until held instead.
     let mut removed = 0;
     if share(world, &loose) <= FLOATERS_REMOVED {
         removed += remove_balls(world, loose, grown)?;
@@ -968,19 +1086,27 @@ fn hold_floaters_at_stress<S: Space>(
     // Taking balls out of a frictionless packing at so small a stress can also unjam it around the hole:
     // where growing alone does not hold the neighbours, the stress goes back in before they grow again, or
     // they go too, and theirs after them (seed 2 of the 2D 40 x 80 mm specimen lost a third of its balls).
-    loop {
+    // Growing floaters presses the packing harder (two floaters of a 140-ball 2D specimen took it to 2.5x the
+    // stress), so the rounds end at the stress: installed again after the growth, with what that frees grown
+    // once more and the rest removed.
+    let at_stress = |w: &World<S>| (mean_face_stress(w, vessel) / stress - 1.0).abs() < 0.05;
+    for _ in 0..FINAL_FLOATER_ROUNDS {
         grow_floaters(world, grown)?;
-        if floaters(world).is_empty() {
-            return Ok(removed);
+        if floaters(world).is_empty() && at_stress(world) {
+            break;
         }
-        install_isotropic_stress(world, vessel, stress, modulus)?;
+        install_isotropic_stress(world, vessel, stress, modulus, Install::Stress)?;
+        if floaters(world).is_empty() {
+            break;
+        }
         grow_floaters(world, grown)?;
         let loose = floaters(world);
-        if loose.is_empty() {
-            return Ok(removed);
+        if loose.is_empty() && at_stress(world) {
+            break;
         }
         removed += remove_balls(world, loose, grown)?;
     }
+    Ok(removed)
 }
 
 fn remove_balls<S: Space>(
