@@ -806,7 +806,7 @@ fn mean_face_stress<S: Space>(w: &World<S>, vessel: &Vessel<S>) -> f64 {
 enum Install {
     /// Within 5% of it.
     Stress,
-    /// At 95% of it or more where it was approached from below: jammed, for the floater rounds to bring to the
+    /// At 95% of it or more where its first reading was below it: jammed, for the floater rounds to bring to the
     /// stress. From below, a frictionless packing this close to jamming keeps giving way: grown by a fraction of
     /// its elastic strain, it rearranges into a denser packing that carries less, and five 2D specimens of eight
     /// spent 40,000 steps there without reaching the stress. Jammed past it, after its floaters grew, it comes
@@ -828,30 +828,36 @@ fn install_isotropic_stress<S: Space>(
     let start = world.steps();
     let ids = world.balls().id.clone();
     let mut search = ScaleSearch::new(stress, modulus, is_frictional(world));
-    let mut scale = 1.0;
+    let (mut scale, mut from_below) = (1.0, None);
     while world.steps() - start < MAX_SETTLE_STEPS {
         let now = static_face_stress(world, vessel, stress)?;
-        let ratio = now / stress;
-        let jammed = until == Install::Jammed && search.below.is_some();
-        if ratio > 0.95 && (ratio < 1.05 || jammed) {
+        let from_below = *from_below.get_or_insert(now < stress);
+        let jammed = until == Install::Jammed && from_below && now > stress;
+        if at_stress(now, stress) || jammed {
             break;
         }
-        let next = search.next(scale, now);
+        // A reading far past the modulus would ask the line through the last two for a scale below zero.
+        let next = search.next(scale, now).clamp(0.5 * scale, 2.0 * scale);
         grow(world, &ids, next / scale)?;
         scale = next;
     }
     Ok(())
 }
 
-/// Where the next radius scale of an installation comes from: the scale (relative to the radii it started
-/// with) and stress read nearest the target from below and from above, and the reading before the last.
+/// Whether the faces' `now` is within 5% of the isotropic `stress`.
+fn at_stress(now: f64, stress: f64) -> bool {
+    (now / stress - 1.0).abs() < 0.05
+}
+
+/// Where the next radius scale of an installation comes from: the last scales (relative to the radii it started
+/// with) read below and above the target, and the last scale and stress read.
 struct ScaleSearch {
     stress: f64,
     modulus: f64,
     /// The growth of a packing that has never carried load.
     loose_growth: f64,
-    below: Option<(f64, f64)>,
-    above: Option<(f64, f64)>,
+    below: Option<f64>,
+    above: Option<f64>,
     last: Option<(f64, f64)>,
     /// Readings in a row that carried nothing since one did (None while none has).
     idle: Option<i32>,
@@ -881,19 +887,19 @@ impl ScaleSearch {
     ///   without one, by half the growth that would close the gap if each contact's stress were E* times its
     ///   overlap over the ball radius.
     /// - One that has never carried load grows by the loose growth; one that carried some and let it go grows
-    ///   from the elastic strain up, doubling each round: 0.5% a round would swing it between nothing and 20x.
+    ///   from twice the elastic strain up, doubling each round: 0.5% a round would swing it between nothing and 20x.
     /// - Once the stress lies between two scales, a step out of them, or into a packing that carries nothing,
     ///   takes their middle: such a packing gives up all its load at a shrink a few times its elastic strain.
     fn next(&mut self, scale: f64, now: f64) -> f64 {
         let (stress, strain) = (self.stress, self.stress / self.modulus);
         if now < stress {
-            self.below = Some((scale, now));
+            self.below = Some(scale);
         } else {
-            self.above = Some((scale, now));
+            self.above = Some(scale);
         }
         // Scales a tenth of the stress's strain apart with no answer between them: the packing rearranged, and
         // the one above no longer carries what it did.
-        if let (Some((lo, _)), Some((hi, _))) = (self.below, self.above) {
+        if let (Some(lo), Some(hi)) = (self.below, self.above) {
             if hi - lo < 0.1 * strain * lo {
                 self.above = None;
             }
@@ -925,9 +931,7 @@ impl ScaleSearch {
             Some(k) => (strain * 2f64.powi(k)).min(self.loose_growth),
         };
         match (self.below, self.above) {
-            (Some((lo, _)), Some((hi, _))) if !carries(now) || step <= lo || step >= hi => {
-                0.5 * (lo + hi)
-            }
+            (Some(lo), Some(hi)) if !carries(now) || step <= lo || step >= hi => 0.5 * (lo + hi),
             (_, None) if !carries(now) => scale * (1.0 + loose),
             _ => step,
         }
@@ -1089,7 +1093,7 @@ fn hold_floaters_at_stress<S: Space>(
     // Growing floaters presses the packing harder (two floaters of a 140-ball 2D specimen took it to 2.5x the
     // stress), so the rounds end at the stress: installed again after the growth, with what that frees grown
     // once more and the rest removed.
-    let at_stress = |w: &World<S>| (mean_face_stress(w, vessel) / stress - 1.0).abs() < 0.05;
+    let at_stress = |w: &World<S>| at_stress(mean_face_stress(w, vessel), stress);
     for _ in 0..FINAL_FLOATER_ROUNDS {
         grow_floaters(world, grown)?;
         if floaters(world).is_empty() && at_stress(world) {
