@@ -1093,10 +1093,10 @@ fn hold_floaters_at_stress<S: Space>(
     // Growing floaters presses the packing harder (two floaters of a 140-ball 2D specimen took it to 2.5x the
     // stress), so the rounds end at the stress: installed again after the growth, with what that frees grown
     // once more and the rest removed.
-    let at_stress = |w: &World<S>| at_stress(mean_face_stress(w, vessel), stress);
+    let pressed_right = |w: &World<S>| at_stress(mean_face_stress(w, vessel), stress);
     for _ in 0..FINAL_FLOATER_ROUNDS {
         grow_floaters(world, grown)?;
-        if floaters(world).is_empty() && at_stress(world) {
+        if floaters(world).is_empty() && pressed_right(world) {
             break;
         }
         install_isotropic_stress(world, vessel, stress, modulus, Install::Stress)?;
@@ -1105,7 +1105,7 @@ fn hold_floaters_at_stress<S: Space>(
         }
         grow_floaters(world, grown)?;
         let loose = floaters(world);
-        if loose.is_empty() && at_stress(world) {
+        if loose.is_empty() && pressed_right(world) {
             break;
         }
         removed += remove_balls(world, loose, grown)?;
