@@ -33,9 +33,14 @@ const EQUILIBRIUM: f64 = 1e-2;
 const MAX_SETTLE_STEPS: u64 = 40_000;
 /// A stress reading waits at most this many steps, past the first 200, for the balls to come to rest.
 const MAX_READING_STEPS: u64 = 2_000;
-/// Radius growth per round of a packing that has not yet carried load, frictionless and frictional.
-const LOOSE_GROWTH: f64 = 0.005;
+/// Radius growth per round of a packing that has not yet carried load, frictionless and frictional. A
+/// frictionless packing grown 2% a round jams past the stress; grown 0.5%, it came to jamming from below, where
+/// it kept giving way (see `Install::Jammed`), and took a quarter more steps.
+const LOOSE_GROWTH: f64 = 0.02;
 const FRICTIONAL_LOOSE_GROWTH: f64 = 0.001;
+/// The most an installation may grow the radii: further, the sizes drawn from `D_min` and `D_max` would no longer
+/// describe the specimen. 2D balls drawn for a porosity of 0.36 grow 1.13-fold to jam; 3D ones shrink.
+const MAX_INSTALL_GROWTH: f64 = 1.5;
 /// A packing whose vessel carries less than this fraction of the isotropic stress carries no load.
 const LOOSE_STRESS: f64 = 0.1;
 /// A target looser than frictionless jamming is packed with the material's packing friction, lowered by
@@ -48,8 +53,8 @@ const MIN_PACKING_FRICTION: f64 = 0.01;
 const FLOATER_CONTACTS: u32 = 3;
 /// With friction, two contacts can hold a ball.
 const FRICTIONAL_FLOATER_CONTACTS: u32 = 2;
-/// Each growth step a floater's radius grows by this factor, for at most `FLOATER_GROWTH_ROUNDS` steps.
-const FLOATER_GROWTH: f64 = 1.003;
+/// A floater grows at most by this factor a step, for at most `FLOATER_GROWTH_ROUNDS` steps.
+const FLOATER_GROWTH: f64 = 1.1;
 const FLOATER_GROWTH_ROUNDS: usize = 30;
 /// Rounds of floater growth, each followed by the isotropic stress installed again, until no more than this
 /// fraction of the balls is loose: 2D packings of 500 balls ended with 0.6-1.5% loose after three or four
@@ -717,15 +722,7 @@ fn draw_radii<S: Space>(m: &Material, vessel: &Vessel<S>, rng: &mut Rng) -> Resu
 /// Random positions inside the vessel at which the balls, at `START_SIZE` of their radius, do not overlap.
 fn place<S: Space>(vessel: &Vessel<S>, radii: &[f64], rng: &mut Rng) -> Result<Vec<S::V>> {
     let cell = 2.0 * START_SIZE * radii.iter().copied().fold(0.0, f64::max);
-    let key = |x: S::V| -> [i64; 3] {
-        std::array::from_fn(|k| {
-            if k < S::DIM {
-                (x.get(k) / cell).floor() as i64
-            } else {
-                0
-            }
-        })
-    };
+    let key = |x: S::V| cell_of::<S>(x, cell);
     let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     let mut placed: Vec<S::V> = Vec::with_capacity(radii.len());
     let half = vessel.bounding_half_extent();
@@ -759,6 +756,17 @@ fn place<S: Space>(vessel: &Vessel<S>, radii: &[f64], rng: &mut Rng) -> Result<V
         placed.push(x);
     }
     Ok(placed)
+}
+
+/// The grid cell of size `cell` that holds `x`.
+fn cell_of<S: Space>(x: S::V, cell: f64) -> [i64; 3] {
+    std::array::from_fn(|k| {
+        if k < S::DIM {
+            (x.get(k) / cell).floor() as i64
+        } else {
+            0
+        }
+    })
 }
 
 fn neighbour_cells<S: Space>(c: [i64; 3]) -> impl Iterator<Item = [i64; 3]> {
@@ -838,6 +846,16 @@ fn install_isotropic_stress<S: Space>(
         }
         // A reading far past the modulus would ask the line through the last two for a scale below zero.
         let next = search.next(scale, now).clamp(0.5 * scale, 2.0 * scale);
+        if next > MAX_INSTALL_GROWTH {
+            return Err(Error::invalid(
+                "micro.porosity",
+                format!(
+                    "the balls drawn for it do not touch even grown {MAX_INSTALL_GROWTH}-fold (to a porosity of \
+                     {:.3}); choose a denser packing",
+                    porosity_of(world, vessel)
+                ),
+            ));
+        }
         grow(world, &ids, next / scale)?;
         scale = next;
     }
@@ -1049,11 +1067,11 @@ fn grow<S: Space>(world: &mut World<S>, ids: &[u64], factor: f64) -> Result<()> 
 
 /// The isotropic stress installed and every ball held by at least three contacts. Frictionless balls at so
 /// small a stress sit at their jamming point, where some are rattlers (4% of them in 2D): PFC grows such
-/// floaters until they are held, but that presses the whole packing 3 to 5 times harder than the stress asked.
-/// So the stress is installed again after each growth round, by scaling every radius, which frees some of the
-/// floaters again, fewer each round; after at most `FLOATER_ROUNDS_AT_STRESS` rounds, or once no more than
-/// `FLOATERS_LEFT` of the balls are loose, the rest (up to `FLOATERS_REMOVED` of them) are removed. The rounds
-/// after that end with every ball held at the stress, or after `FINAL_FLOATER_ROUNDS` with what they reached.
+/// floaters until they are held, but that presses the whole packing harder than the stress asked (1 to 3 times
+/// with each growth sized to the next neighbour, 3 to 5 times grown 0.3% a step). So the stress is installed
+/// again after each growth round, by scaling every radius, which frees some of the floaters again, fewer each
+/// round; after at most `FLOATER_ROUNDS_AT_STRESS` rounds, or once no more than `FLOATERS_LEFT` of the balls
+/// are loose, the rest (up to `FLOATERS_REMOVED` of them) are removed. The rounds after that end with every ball held at the stress, or after `FINAL_FLOATER_ROUNDS` with what they reached.
 /// Returns how many grew and stayed, and how many went (those still loose after growing).
 fn hold_floaters_at_stress<S: Space>(
     world: &mut World<S>,
@@ -1072,7 +1090,7 @@ fn hold_floaters_at_stress<S: Space>(
         if too_loose(world, &loose) || (round > 0 && share(world, &loose) <= FLOATERS_LEFT) {
             break;
         }
-        grow_floaters(world, grown)?;
+        grow_floaters(world, grown, stress / modulus)?;
         install_isotropic_stress(world, vessel, stress, modulus, Install::Stress)?;
         loose = floaters(world);
     }
@@ -1095,7 +1113,7 @@ fn hold_floaters_at_stress<S: Space>(
     // once more and the rest removed.
     let pressed_right = |w: &World<S>| at_stress(mean_face_stress(w, vessel), stress);
     for _ in 0..FINAL_FLOATER_ROUNDS {
-        grow_floaters(world, grown)?;
+        grow_floaters(world, grown, stress / modulus)?;
         if floaters(world).is_empty() && pressed_right(world) {
             break;
         }
@@ -1103,7 +1121,7 @@ fn hold_floaters_at_stress<S: Space>(
         if floaters(world).is_empty() {
             break;
         }
-        grow_floaters(world, grown)?;
+        grow_floaters(world, grown, stress / modulus)?;
         let loose = floaters(world);
         if loose.is_empty() && pressed_right(world) {
             break;
@@ -1139,19 +1157,58 @@ fn floaters<S: Space>(w: &World<S>) -> Vec<u64> {
         .collect()
 }
 
-/// Floaters grow in small steps until they are held, as PFC's floater elimination does (growing keeps the
-/// porosity near its target where removing them would not); adds those that grew to `grown`.
-fn grow_floaters<S: Space>(world: &mut World<S>, grown: &mut BTreeSet<u64>) -> Result<()> {
+/// Floaters grow until they are held, as PFC's floater elimination does (growing keeps the porosity near its
+/// target where removing them would not); adds those that grew to `grown`. Each step sizes a floater at once to
+/// press the nearest neighbour it does not touch by `strain`, the isotropic stress's elastic strain, and lets it
+/// settle: grown 0.3% a step instead, floaters overshot their neighbours by up to 25 times that strain, and the
+/// few of a round pressed a 300-ball 2D packing to 3-5 times the stress.
+fn grow_floaters<S: Space>(
+    world: &mut World<S>,
+    grown: &mut BTreeSet<u64>,
+    strain: f64,
+) -> Result<()> {
     for _ in 0..FLOATER_GROWTH_ROUNDS {
         let loose = floaters(world);
         if loose.is_empty() {
             break;
         }
-        grow(world, &loose, FLOATER_GROWTH)?;
+        for (&id, r) in loose.iter().zip(touching_radii(world, &loose, strain)?) {
+            world.set_radius(id, r)?;
+        }
         grown.extend(loose);
         world.cycle(100)?;
     }
     Ok(())
+}
+
+/// The radius at which each ball of `ids` presses the nearest neighbour (ball or face) it does not touch by
+/// `strain`, at most `FLOATER_GROWTH` times its radius.
+fn touching_radii<S: Space>(w: &World<S>, ids: &[u64], strain: f64) -> Result<Vec<f64>> {
+    let b = w.balls();
+    // A neighbour the largest growth can reach has its centre within one cell.
+    let cell = (1.0 + FLOATER_GROWTH) * b.max_radius();
+    let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (j, &x) in b.position.iter().enumerate() {
+        cells.entry(cell_of::<S>(x, cell)).or_default().push(j);
+    }
+    ids.iter()
+        .map(|&id| {
+            let i = b.index_of(id)?;
+            let (x, r) = (b.position[i], b.radius[i]);
+            let near_balls = neighbour_cells::<S>(cell_of::<S>(x, cell))
+                .filter_map(|c| cells.get(&c))
+                .flatten()
+                .filter(|&&j| j != i)
+                .map(|&j| (b.position[j] - x).norm() - b.radius[j]);
+            let near_faces = w.walls().iter().filter_map(|f| f.distance_within(x, 0.0));
+            let most = FLOATER_GROWTH * r;
+            let next = near_balls
+                .chain(near_faces)
+                .filter(|&d| d >= r)
+                .fold(f64::INFINITY, f64::min);
+            Ok((next * (1.0 + strain)).min(most))
+        })
+        .collect()
 }
 
 /// Removes the vessel, restores friction, and lets the bonded sample relax.

@@ -26,6 +26,10 @@ const FIXED_JOINT: &str = r#"kn_min = "4 GPa/m"
 ks = "1 GPa/m"
 mu = 0.5
 "#;
+/// The joint's closure is loaded to this stress, well below the strength of the 75-ball specimen (1.4 MPa by
+/// UCS at the truth): the search fits the UCS with strengths the target leaves undetermined, and a specimen
+/// weakened that way must still carry the closure.
+const CLOSURE_STRESS: &str = "0.5 MPa";
 const SPECIMEN: &str = r#"[specimen]
 shape = "cylinder"
 diameter = "25 mm"
@@ -74,7 +78,7 @@ B = {{ min = "5 1/mm", max = "100 1/mm", start = "15 1/mm" }}
 {FIXED_JOINT}
 {SPECIMEN}
 [tests]
-closure_max_stress = "1 MPa"
+closure_max_stress = "{CLOSURE_STRESS}"
 
 [tiers.explore]
 dim = 2
@@ -117,7 +121,7 @@ fn synthetic_targets(dir: &Path) -> std::path::PathBuf {
     let closure = measured(
         dir,
         "closure",
-        &["--normal-stress", "1 MPa"],
+        &["--normal-stress", CLOSURE_STRESS],
         &["lab_closure_b_per_m"],
     );
     let path = dir.join("targets.toml");
