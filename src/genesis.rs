@@ -33,13 +33,18 @@ const EQUILIBRIUM: f64 = 1e-2;
 const MAX_SETTLE_STEPS: u64 = 40_000;
 /// A stress reading waits at most this many steps, past the first 200, for the balls to come to rest.
 const MAX_READING_STEPS: u64 = 2_000;
-/// Radius growth per round of a packing that has not yet carried load, frictionless and frictional. A
-/// frictionless packing grown 2% a round jams past the stress; grown 0.5%, it came to jamming from below, where
-/// it kept giving way (see `Install::Jammed`), and took a quarter more steps.
+/// Radius growth per round of a frictionless packing that has not yet carried load: grown 2% a round, it jams
+/// past the stress; grown 0.5%, it came to jamming from below, where it kept giving way (see `Install::Jammed`),
+/// and took a quarter more steps.
 const LOOSE_GROWTH: f64 = 0.02;
+/// The same with friction, which jams a packing at the first contacts it makes.
 const FRICTIONAL_LOOSE_GROWTH: f64 = 0.001;
-/// The most an installation may grow the radii: further, the sizes drawn from `D_min` and `D_max` would no longer
-/// describe the specimen. 2D balls drawn for a porosity of 0.36 grow 1.13-fold to jam; 3D ones shrink.
+/// Where a packing that carried load let it go, it grows from twice the elastic strain up, doubling each round,
+/// to at most this: a fixed 0.5% a round swung it between nothing and 20x the stress.
+const REGAINING_GROWTH: f64 = 0.005;
+/// The most the first installation may grow the radii it was drawn with: further, the sizes drawn from `D_min`
+/// and `D_max` would no longer describe the specimen. 2D balls drawn for a porosity of 0.36 grow 1.13-fold to
+/// jam; 3D ones shrink.
 const MAX_INSTALL_GROWTH: f64 = 1.5;
 /// A packing whose vessel carries less than this fraction of the isotropic stress carries no load.
 const LOOSE_STRESS: f64 = 0.1;
@@ -53,12 +58,13 @@ const MIN_PACKING_FRICTION: f64 = 0.01;
 const FLOATER_CONTACTS: u32 = 3;
 /// With friction, two contacts can hold a ball.
 const FRICTIONAL_FLOATER_CONTACTS: u32 = 2;
-/// A floater grows at most by this factor a step, for at most `FLOATER_GROWTH_ROUNDS` steps.
+/// A floater grows at most by this factor a step, for at most `FLOATER_GROWTH_ROUNDS` steps, and to no more than
+/// this factor times the largest ball.
 const FLOATER_GROWTH: f64 = 1.1;
 const FLOATER_GROWTH_ROUNDS: usize = 30;
 /// Rounds of floater growth, each followed by the isotropic stress installed again, until no more than this
-/// fraction of the balls is loose: 2D packings of 500 balls ended with 0.6-1.5% loose after three or four
-/// rounds, seldom fewer after more.
+/// fraction of the balls is loose: 2D packings of 500 balls, their floaters grown 0.3% a step, ended with
+/// 0.6-1.5% loose after three or four rounds, seldom fewer after more.
 const FLOATER_ROUNDS_AT_STRESS: usize = 4;
 const FLOATERS_LEFT: f64 = 0.02;
 /// At most this fraction of the balls, still loose after the rounds, is removed.
@@ -846,13 +852,14 @@ fn install_isotropic_stress<S: Space>(
         }
         // A reading far past the modulus would ask the line through the last two for a scale below zero.
         let next = search.next(scale, now).clamp(0.5 * scale, 2.0 * scale);
-        if next > MAX_INSTALL_GROWTH {
+        if until == Install::Jammed && next > MAX_INSTALL_GROWTH {
+            let solid = (1.0 - porosity_of(world, vessel)) * (next / scale).powi(S::DIM as i32);
             return Err(Error::invalid(
                 "micro.porosity",
                 format!(
-                    "the balls drawn for it do not touch even grown {MAX_INSTALL_GROWTH}-fold (to a porosity of \
-                     {:.3}); choose a denser packing",
-                    porosity_of(world, vessel)
+                    "the balls drawn for it would have to grow more than {MAX_INSTALL_GROWTH}-fold to carry \
+                     the isotropic stress (to a porosity below {:.3}); choose a denser packing",
+                    1.0 - solid
                 ),
             ));
         }
@@ -883,7 +890,6 @@ struct ScaleSearch {
 
 impl ScaleSearch {
     fn new(stress: f64, modulus: f64, frictional: bool) -> Self {
-        // A frictional packing jams at the first contacts it makes, so it grows in finer steps.
         let loose_growth = if frictional {
             FRICTIONAL_LOOSE_GROWTH
         } else {
@@ -905,7 +911,7 @@ impl ScaleSearch {
     ///   without one, by half the growth that would close the gap if each contact's stress were E* times its
     ///   overlap over the ball radius.
     /// - One that has never carried load grows by the loose growth; one that carried some and let it go grows
-    ///   from twice the elastic strain up, doubling each round: 0.5% a round would swing it between nothing and 20x.
+    ///   by `REGAINING_GROWTH`'s doubling.
     /// - Once the stress lies between two scales, a step out of them, or into a packing that carries nothing,
     ///   takes their middle: such a packing gives up all its load at a shrink a few times its elastic strain.
     fn next(&mut self, scale: f64, now: f64) -> f64 {
@@ -946,7 +952,7 @@ impl ScaleSearch {
         };
         let loose = match self.idle {
             None => self.loose_growth,
-            Some(k) => (strain * 2f64.powi(k)).min(self.loose_growth),
+            Some(k) => (strain * 2f64.powi(k)).min(REGAINING_GROWTH.min(self.loose_growth)),
         };
         match (self.below, self.above) {
             (Some(lo), Some(hi)) if !carries(now) || step <= lo || step >= hi => 0.5 * (lo + hi),
@@ -1065,13 +1071,14 @@ fn grow<S: Space>(world: &mut World<S>, ids: &[u64], factor: f64) -> Result<()> 
     Ok(())
 }
 
-/// The isotropic stress installed and every ball held by at least three contacts. Frictionless balls at so
-/// small a stress sit at their jamming point, where some are rattlers (4% of them in 2D): PFC grows such
-/// floaters until they are held, but that presses the whole packing harder than the stress asked (1 to 3 times
-/// with each growth sized to the next neighbour, 3 to 5 times grown 0.3% a step). So the stress is installed
+/// The isotropic stress installed and every ball held by at least three contacts (two with friction). Frictionless
+/// balls at so small a stress sit at their jamming point, where some are rattlers (4% of them in 2D): PFC grows
+/// such floaters until they are held, but that presses the whole packing harder than the stress asked (1 to 3
+/// times with each growth sized to the next neighbour, 3 to 5 times grown 0.3% a step). So the stress is installed
 /// again after each growth round, by scaling every radius, which frees some of the floaters again, fewer each
-/// round; after at most `FLOATER_ROUNDS_AT_STRESS` rounds, or once no more than `FLOATERS_LEFT` of the balls
-/// are loose, the rest (up to `FLOATERS_REMOVED` of them) are removed. The rounds after that end with every ball held at the stress, or after `FINAL_FLOATER_ROUNDS` with what they reached.
+/// round; after at most `FLOATER_ROUNDS_AT_STRESS` rounds, or once no more than `FLOATERS_LEFT` of the balls are
+/// loose, the rest (up to `FLOATERS_REMOVED` of them) are removed. The rounds after that end with every ball held
+/// at the stress, or after `FINAL_FLOATER_ROUNDS` with what they reached.
 /// Returns how many grew and stayed, and how many went (those still loose after growing).
 fn hold_floaters_at_stress<S: Space>(
     world: &mut World<S>,
@@ -1080,6 +1087,7 @@ fn hold_floaters_at_stress<S: Space>(
     modulus: f64,
     grown: &mut BTreeSet<u64>,
 ) -> Result<usize> {
+    let strain = stress / modulus;
     let share = |w: &World<S>, loose: &[u64]| loose.len() as f64 / w.balls().len() as f64;
     // Most balls loose: the packing is too loose to hold and growth would not save it; the caller refuses it
     // once they are gone.
@@ -1090,7 +1098,7 @@ fn hold_floaters_at_stress<S: Space>(
         if too_loose(world, &loose) || (round > 0 && share(world, &loose) <= FLOATERS_LEFT) {
             break;
         }
-        grow_floaters(world, grown, stress / modulus)?;
+        grow_floaters(world, grown, strain)?;
         install_isotropic_stress(world, vessel, stress, modulus, Install::Stress)?;
         loose = floaters(world);
     }
@@ -1108,12 +1116,12 @@ fn hold_floaters_at_stress<S: Space>(
     // Taking balls out of a frictionless packing at so small a stress can also unjam it around the hole:
     // where growing alone does not hold the neighbours, the stress goes back in before they grow again, or
     // they go too, and theirs after them (seed 2 of the 2D 40 x 80 mm specimen lost a third of its balls).
-    // Growing floaters presses the packing harder (two floaters of a 140-ball 2D specimen took it to 2.5x the
-    // stress), so the rounds end at the stress: installed again after the growth, with what that frees grown
-    // once more and the rest removed.
+    // Growing floaters presses the packing harder (two floaters of a 140-ball 2D specimen, grown 0.3% a
+    // step, took it to 2.5x the stress), so the rounds end at the stress: installed again after the growth,
+    // with what that frees grown once more and the rest removed.
     let pressed_right = |w: &World<S>| at_stress(mean_face_stress(w, vessel), stress);
     for _ in 0..FINAL_FLOATER_ROUNDS {
-        grow_floaters(world, grown, stress / modulus)?;
+        grow_floaters(world, grown, strain)?;
         if floaters(world).is_empty() && pressed_right(world) {
             break;
         }
@@ -1121,7 +1129,7 @@ fn hold_floaters_at_stress<S: Space>(
         if floaters(world).is_empty() {
             break;
         }
-        grow_floaters(world, grown, stress / modulus)?;
+        grow_floaters(world, grown, strain)?;
         let loose = floaters(world);
         if loose.is_empty() && pressed_right(world) {
             break;
@@ -1158,21 +1166,29 @@ fn floaters<S: Space>(w: &World<S>) -> Vec<u64> {
 }
 
 /// Floaters grow until they are held, as PFC's floater elimination does (growing keeps the porosity near its
-/// target where removing them would not); adds those that grew to `grown`. Each step sizes a floater at once to
-/// press the nearest neighbour it does not touch by `strain`, the isotropic stress's elastic strain, and lets it
-/// settle: grown 0.3% a step instead, floaters overshot their neighbours by up to 25 times that strain, and the
-/// few of a round pressed a 300-ball 2D packing to 3-5 times the stress.
+/// target where removing them would not); adds those that grew to `grown`. Each step sizes the floaters at once
+/// to press the nearest neighbour each does not touch by `strain`, the isotropic stress's elastic strain, and
+/// lets them settle: grown 0.3% a step instead, floaters overshot their neighbours by up to 25 times that
+/// strain, and the few of a round pressed a 300-ball 2D packing to 3-5 times the stress. The contacts a floater
+/// has deepen by its whole growth (frictionless, it slides off them towards the new one), and two floaters
+/// facing each other both close the gap between them; sized in turn, each against the radii of those before
+/// it, 32 2D specimens took a quarter more steps and lost twice the balls.
 fn grow_floaters<S: Space>(
     world: &mut World<S>,
     grown: &mut BTreeSet<u64>,
     strain: f64,
 ) -> Result<()> {
+    // No floater grows past `FLOATER_GROWTH` times the largest ball: the sizes stay near those drawn.
+    let largest = FLOATER_GROWTH * world.balls().max_radius();
     for _ in 0..FLOATER_GROWTH_ROUNDS {
         let loose = floaters(world);
         if loose.is_empty() {
             break;
         }
-        for (&id, r) in loose.iter().zip(touching_radii(world, &loose, strain)?) {
+        for (&id, r) in loose
+            .iter()
+            .zip(touching_radii(world, &loose, largest, strain)?)
+        {
             world.set_radius(id, r)?;
         }
         grown.extend(loose);
@@ -1182,11 +1198,17 @@ fn grow_floaters<S: Space>(
 }
 
 /// The radius at which each ball of `ids` presses the nearest neighbour (ball or face) it does not touch by
-/// `strain`, at most `FLOATER_GROWTH` times its radius.
-fn touching_radii<S: Space>(w: &World<S>, ids: &[u64], strain: f64) -> Result<Vec<f64>> {
+/// `strain`: at most `FLOATER_GROWTH` times its radius and `largest` (above every other ball's), never below its
+/// radius.
+fn touching_radii<S: Space>(
+    w: &World<S>,
+    ids: &[u64],
+    largest: f64,
+    strain: f64,
+) -> Result<Vec<f64>> {
     let b = w.balls();
-    // A neighbour the largest growth can reach has its centre within one cell.
-    let cell = (1.0 + FLOATER_GROWTH) * b.max_radius();
+    // Two balls no larger than `largest` that can touch have their centres within one cell.
+    let cell = 2.0 * largest;
     let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     for (j, &x) in b.position.iter().enumerate() {
         cells.entry(cell_of::<S>(x, cell)).or_default().push(j);
@@ -1201,12 +1223,12 @@ fn touching_radii<S: Space>(w: &World<S>, ids: &[u64], strain: f64) -> Result<Ve
                 .filter(|&&j| j != i)
                 .map(|&j| (b.position[j] - x).norm() - b.radius[j]);
             let near_faces = w.walls().iter().filter_map(|f| f.distance_within(x, 0.0));
-            let most = FLOATER_GROWTH * r;
             let next = near_balls
                 .chain(near_faces)
                 .filter(|&d| d >= r)
                 .fold(f64::INFINITY, f64::min);
-            Ok((next * (1.0 + strain)).min(most))
+            let most = (FLOATER_GROWTH * r).min(largest);
+            Ok((next * (1.0 + strain)).min(most).max(r))
         })
         .collect()
 }

@@ -17,8 +17,10 @@
 /// growth alone does not hold the neighbours of removed floaters, genesis installs the stress again before
 /// they grow, so a packing whose removals used to cascade changes. 8: a bonded pair's linear contact runs in its
 /// bond's slot, which changes the rounding of every bonded test (within 0.4% on the 3D UCS of table2, but a
-/// small specimen's failure is chaotic enough for a rounding to move it as far as a seed does).
-pub const RESULTS_REVISION: u32 = 8;
+/// small specimen's failure is chaotic enough for a rounding to move it as far as a seed does). 9: genesis reads
+/// the isotropic stress at rest, grows a loose packing 2% a round and sizes each floater's growth to its nearest
+/// untouched neighbour, so every specimen changes.
+pub const RESULTS_REVISION: u32 = 9;
 
 pub mod ball;
 pub mod checkpoint;
