@@ -842,10 +842,10 @@ fn install_isotropic_stress<S: Space>(
     let start = world.steps();
     let ids = world.balls().id.clone();
     let mut search = ScaleSearch::new(stress, modulus, is_frictional(world));
-    let (mut scale, mut from_below) = (1.0, None);
+    let (mut scale, mut first_below) = (1.0, None);
     while world.steps() - start < MAX_SETTLE_STEPS {
         let now = static_face_stress(world, vessel, stress)?;
-        let from_below = *from_below.get_or_insert(now < stress);
+        let from_below = *first_below.get_or_insert(now < stress);
         let jammed = until == Install::Jammed && from_below && now > stress;
         if at_stress(now, stress) || jammed {
             break;
@@ -1198,8 +1198,8 @@ fn grow_floaters<S: Space>(
 }
 
 /// The radius at which each ball of `ids` presses the nearest neighbour (ball or face) it does not touch by
-/// `strain`: at most `FLOATER_GROWTH` times its radius and `largest` (above every other ball's), never below its
-/// radius.
+/// `strain`: at most `FLOATER_GROWTH` times its radius and `largest` (which no ball exceeds, so the result never
+/// falls below the radius).
 fn touching_radii<S: Space>(
     w: &World<S>,
     ids: &[u64],
@@ -1228,7 +1228,7 @@ fn touching_radii<S: Space>(
                 .filter(|&d| d >= r)
                 .fold(f64::INFINITY, f64::min);
             let most = (FLOATER_GROWTH * r).min(largest);
-            Ok((next * (1.0 + strain)).min(most).max(r))
+            Ok((next * (1.0 + strain)).min(most))
         })
         .collect()
 }
